@@ -1,0 +1,109 @@
+"""Stepping airframes in time: one vehicle, or a batch as arrays.
+
+:class:`Batch` holds N vehicles of one airframe with a leading axis, so a
+Monte Carlo campaign or a swarm costs one compiled loop per step instead of N
+Python calls. :class:`Vehicle` is the single-vehicle case.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from sim.airframe import Airframe
+from sim.errors import SimConfigError
+from sim.integrate import rk4_step, rk4_step_batch
+from sim.validation import check_positive
+
+__all__ = ["Vehicle", "Batch", "N_WIND"]
+
+N_WIND = 6  # wind input: NED wind (3) then body-axis wind (3), m/s
+
+
+def _as_vector(name: str, value: Any, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise SimConfigError(name, f"expected {size} values, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise SimConfigError(name, "must be finite")
+    return arr
+
+
+class Vehicle:
+    """One vehicle of ``airframe`` advanced by fixed steps of ``dt`` seconds."""
+
+    def __init__(self, airframe: Airframe, params: Any = None, state: Any = None, dt: float = 0.0025):
+        check_positive("dt", dt)
+        self.airframe = airframe
+        self.params = airframe.default_params() if params is None else params
+        self.packed = airframe.pack(self.params)
+        self.dt = float(dt)
+        self.time = 0.0
+        if state is None:
+            state = airframe.initial_state(self.params)
+        self.state = _as_vector("state", state, airframe.n_states).copy()
+        self._zero_wind = np.zeros(N_WIND)
+
+    def step(self, command: Any, wind: Any = None) -> np.ndarray:
+        """Advance one step with actuator ``command``; returns the new state."""
+        u = _as_vector("command", command, self.airframe.n_inputs)
+        w = self._zero_wind if wind is None else _as_vector("wind", wind, N_WIND)
+        self.state = rk4_step(self.airframe.derivative, self.state, u, self.packed, w, self.dt)
+        self.time += self.dt
+        return self.state
+
+
+class Batch:
+    """N vehicles of one airframe as arrays with a leading axis.
+
+    Parameters
+    ----------
+    airframe : Airframe
+    n : int
+        Number of vehicles.
+    params : parameter dataclass or sequence of them, optional
+        One set for all, or one per vehicle (Monte Carlo perturbations).
+    states : array (n, nx), optional
+        Initial states; default each vehicle's ``initial_state``.
+    dt : float
+        Step (s).
+    """
+
+    def __init__(self, airframe: Airframe, n: int, params: Any = None,
+                 states: Any = None, dt: float = 0.0025):
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise SimConfigError("n", f"must be a whole number >= 1, got {n!r}")
+        check_positive("dt", dt)
+        self.airframe = airframe
+        self.n = int(n)
+        self.dt = float(dt)
+        self.time = 0.0
+        if params is None or not isinstance(params, Sequence):
+            one = airframe.default_params() if params is None else params
+            self.params = [one] * self.n
+            self.packed = np.tile(airframe.pack(one), (self.n, 1))
+        else:
+            if len(params) != self.n:
+                raise SimConfigError("params", f"expected {self.n} parameter sets, got {len(params)}")
+            self.params = list(params)
+            self.packed = np.stack([airframe.pack(p) for p in self.params])
+        if states is None:
+            states = np.stack([airframe.initial_state(p) for p in self.params])
+        states = np.array(states, dtype=float)
+        if states.shape != (self.n, airframe.n_states):
+            raise SimConfigError("states", f"expected shape {(self.n, airframe.n_states)}, got {states.shape}")
+        self.states = np.ascontiguousarray(states)
+        self._zero_wind = np.zeros((self.n, N_WIND))
+
+    def step(self, commands: Any, winds: Any = None) -> np.ndarray:
+        """Advance every vehicle one step; ``commands`` is (n, nu), ``winds`` (n, 6)."""
+        us = np.ascontiguousarray(commands, dtype=float)
+        if us.shape != (self.n, self.airframe.n_inputs):
+            raise SimConfigError("commands", f"expected shape {(self.n, self.airframe.n_inputs)}, got {us.shape}")
+        ws = self._zero_wind if winds is None else np.ascontiguousarray(winds, dtype=float)
+        if ws.shape != (self.n, N_WIND):
+            raise SimConfigError("winds", f"expected shape {(self.n, N_WIND)}, got {ws.shape}")
+        rk4_step_batch(self.airframe.derivative, self.states, us, self.packed, ws, self.dt)
+        self.time += self.dt
+        return self.states
