@@ -39,6 +39,9 @@ class Airframe:
         Command range for each input (commands are clipped by the actuators).
     derivative : numba function
         ``f(x, u, p, wind) -> xdot`` with ``p = pack(params)``.
+    derivative_into : numba function
+        The same, writing into a given array: ``f(x, u, p, wind, out)`` (what the
+        integrator calls, so a step allocates nothing).
     params_type : type
         Dataclass of physical parameters; ``params_type()`` is the default set.
     pack : callable
@@ -52,6 +55,7 @@ class Airframe:
     input_names: tuple[str, ...]
     input_limits: tuple[tuple[float, float], ...]
     derivative: Any
+    derivative_into: Any
     params_type: type
     pack: Callable[[Any], np.ndarray]
     initial_state: Callable[..., np.ndarray]

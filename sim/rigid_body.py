@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sim.rotations import quat_derivative, quat_to_dcm
+from sim.rotations import dcm_elements
 
 __all__ = [
     "PN", "PE", "PD", "U", "V", "W", "QW", "QX", "QY", "QZ", "P", "Q", "R",
@@ -33,12 +33,13 @@ def air_velocity_body(x, wind):
 
     ``wind[0:3]`` is the wind in NED (steady wind, gusts in earth axes) and
     ``wind[3:6]`` a wind already in body axes (turbulence, body-axis gusts).
+    Returns a tuple ``(u, v, w)`` (m/s) so the hot path allocates nothing.
     """
-    rot = quat_to_dcm(x[QW:QZ + 1])
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = x[U + i] - (rot[0, i] * wind[0] + rot[1, i] * wind[1] + rot[2, i] * wind[2]) - wind[3 + i]
-    return out
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = dcm_elements(x, QW)
+    wn, we, wd = wind[0], wind[1], wind[2]
+    return (x[U] - (r00 * wn + r10 * we + r20 * wd) - wind[3],
+            x[V] - (r01 * wn + r11 * we + r21 * wd) - wind[4],
+            x[W] - (r02 * wn + r12 * we + r22 * wd) - wind[5])
 
 
 @njit(cache=True)
@@ -48,20 +49,23 @@ def rigid_body_derivative(x, force_body, moment_body, mass, jx, jy, jz, jxz, out
     ``force_body`` excludes gravity, which is added here. The inertia tensor is
     ``[[jx, 0, -jxz], [0, jy, 0], [-jxz, 0, jz]]`` (kg·m²).
     """
-    rot = quat_to_dcm(x[QW:QZ + 1])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = dcm_elements(x, QW)
     u, v, w = x[U], x[V], x[W]
     p, q, r = x[P], x[Q], x[R]
     # Position: NED velocity = R · body velocity.
-    for i in range(3):
-        out[PN + i] = rot[i, 0] * u + rot[i, 1] * v + rot[i, 2] * w
+    out[PN] = r00 * u + r01 * v + r02 * w
+    out[PE] = r10 * u + r11 * v + r12 * w
+    out[PD] = r20 * u + r21 * v + r22 * w
     # Translational: gravity rotated into body axes, plus Coriolis terms.
-    gx, gy, gz = rot[2, 0] * GRAVITY, rot[2, 1] * GRAVITY, rot[2, 2] * GRAVITY
+    gx, gy, gz = r20 * GRAVITY, r21 * GRAVITY, r22 * GRAVITY
     out[U] = r * v - q * w + gx + force_body[0] / mass
     out[V] = p * w - r * u + gy + force_body[1] / mass
     out[W] = q * u - p * v + gz + force_body[2] / mass
-    qd = quat_derivative(x[QW:QZ + 1], p, q, r)
-    for i in range(4):
-        out[QW + i] = qd[i]
+    qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
+    out[QW] = 0.5 * (-qx * p - qy * q - qz * r)
+    out[QX] = 0.5 * (qw * p + qy * r - qz * q)
+    out[QY] = 0.5 * (qw * q - qx * r + qz * p)
+    out[QZ] = 0.5 * (qw * r + qx * q - qy * p)
     # Rotational: J ω̇ = M − ω × (J ω), solved in closed form for the xz-symmetric J.
     hx = jx * p - jxz * r
     hy = jy * q

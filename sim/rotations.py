@@ -13,6 +13,7 @@ from numba import njit
 
 __all__ = [
     "quat_to_dcm",
+    "dcm_elements",
     "euler_to_quat",
     "quat_to_euler",
     "quat_derivative",
@@ -36,6 +37,18 @@ def quat_to_dcm(q):
     r[2, 1] = 2.0 * (y * z + w * x)
     r[2, 2] = w * w - x * x - y * y + z * z
     return r
+
+
+@njit(cache=True)
+def dcm_elements(x, start):
+    """The nine entries (row-major) of R for the quaternion at ``x[start:start+4]``.
+
+    A tuple, not an array, so compiled derivatives allocate nothing per call.
+    """
+    w, a, b, c = x[start], x[start + 1], x[start + 2], x[start + 3]
+    return (w * w + a * a - b * b - c * c, 2.0 * (a * b - w * c), 2.0 * (a * c + w * b),
+            2.0 * (a * b + w * c), w * w - a * a + b * b - c * c, 2.0 * (b * c - w * a),
+            2.0 * (a * c - w * b), 2.0 * (b * c + w * a), w * w - a * a - b * b + c * c)
 
 
 @njit(cache=True)

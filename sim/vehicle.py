@@ -13,12 +13,13 @@ import numpy as np
 
 from sim.airframe import Airframe
 from sim.errors import SimConfigError
-from sim.integrate import rk4_step, rk4_step_batch
+from sim.integrate import rk4_step, rk4_step_batch, rk4_step_batch_parallel
 from sim.validation import check_positive
 
-__all__ = ["Vehicle", "Batch", "N_WIND"]
+__all__ = ["Vehicle", "Batch", "N_WIND", "PARALLEL_MIN"]
 
 N_WIND = 6  # wind input: NED wind (3) then body-axis wind (3), m/s
+PARALLEL_MIN = 128  # batches at least this large are stepped on every core
 
 
 def _as_vector(name: str, value: Any, size: int) -> np.ndarray:
@@ -49,7 +50,7 @@ class Vehicle:
         """Advance one step with actuator ``command``; returns the new state."""
         u = _as_vector("command", command, self.airframe.n_inputs)
         w = self._zero_wind if wind is None else _as_vector("wind", wind, N_WIND)
-        self.state = rk4_step(self.airframe.derivative, self.state, u, self.packed, w, self.dt)
+        self.state = rk4_step(self.airframe.derivative_into, self.state, u, self.packed, w, self.dt)
         self.time += self.dt
         return self.state
 
@@ -68,10 +69,13 @@ class Batch:
         Initial states; default each vehicle's ``initial_state``.
     dt : float
         Step (s).
+    parallel : bool, optional
+        Share the vehicles among the cores; default when ``n >= PARALLEL_MIN``.
+        Either way the trajectories are the same.
     """
 
     def __init__(self, airframe: Airframe, n: int, params: Any = None,
-                 states: Any = None, dt: float = 0.0025):
+                 states: Any = None, dt: float = 0.0025, parallel: bool | None = None):
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise SimConfigError("n", f"must be a whole number >= 1, got {n!r}")
         check_positive("dt", dt)
@@ -95,6 +99,8 @@ class Batch:
             raise SimConfigError("states", f"expected shape {(self.n, airframe.n_states)}, got {states.shape}")
         self.states = np.ascontiguousarray(states)
         self._zero_wind = np.zeros((self.n, N_WIND))
+        use_parallel = self.n >= PARALLEL_MIN if parallel is None else bool(parallel)
+        self._stepper = rk4_step_batch_parallel if use_parallel else rk4_step_batch
 
     def step(self, commands: Any, winds: Any = None) -> np.ndarray:
         """Advance every vehicle one step; ``commands`` is (n, nu), ``winds`` (n, 6)."""
@@ -104,6 +110,6 @@ class Batch:
         ws = self._zero_wind if winds is None else np.ascontiguousarray(winds, dtype=float)
         if ws.shape != (self.n, N_WIND):
             raise SimConfigError("winds", f"expected shape {(self.n, N_WIND)}, got {ws.shape}")
-        rk4_step_batch(self.airframe.derivative, self.states, us, self.packed, ws, self.dt)
+        self._stepper(self.airframe.derivative_into, self.states, us, self.packed, ws, self.dt)
         self.time += self.dt
         return self.states

@@ -18,14 +18,14 @@ import numpy as np
 
 from sim.airframe import Airframe
 from sim.fixedwing.derivatives import DimensionalDerivatives, aero_derivatives
-from sim.fixedwing.model import ACTUATOR_STATE_NAMES, INPUT_NAMES, derivative
+from sim.fixedwing.model import ACTUATOR_STATE_NAMES, INPUT_NAMES, derivative, derivative_into
 from sim.fixedwing.params import FixedWingParams, pack
 from sim.fixedwing.trim import Trim, ground_state, trim_level, trim_turn
 from sim.rigid_body import RIGID_STATE_NAMES
 
 __all__ = [
     "AIRFRAME", "FixedWingParams", "Trim", "DimensionalDerivatives", "trim_level", "trim_turn",
-    "ground_state", "aero_derivatives", "initial_state", "derivative", "pack",
+    "ground_state", "aero_derivatives", "initial_state", "derivative", "derivative_into", "pack",
 ]
 
 DEFAULT_AIRSPEED = 25.0  # m/s, the Aerosonde trim speed of the reference model
@@ -62,6 +62,7 @@ AIRFRAME = Airframe(
                   (-_defaults.max_rudder, _defaults.max_rudder),
                   (0.0, 1.0)),
     derivative=derivative,
+    derivative_into=derivative_into,
     params_type=FixedWingParams,
     pack=pack,
     initial_state=initial_state,

@@ -34,7 +34,7 @@ from sim.rigid_body import air_velocity_body, rigid_body_derivative
 __all__ = [
     "DELTA_E", "DELTA_A", "DELTA_R", "DELTA_T", "N_STATES", "ACTUATOR_STATE_NAMES",
     "IN_ELEVATOR", "IN_AILERON", "IN_RUDDER", "IN_THROTTLE", "N_INPUTS", "INPUT_NAMES",
-    "derivative", "aero_coefficients", "thrust", "stall_blend",
+    "derivative", "derivative_into", "aero_coefficients", "thrust", "stall_blend",
 ]
 
 # Actuator states follow the rigid body.
@@ -171,7 +171,7 @@ def _ground_contact(x, p, force, moment, delta_r):
 
 
 @njit(cache=True)
-def derivative(x, u, p, wind):
+def derivative_into(x, u, p, wind, out):
     """Time derivative of the fixed-wing state.
 
     Parameters
@@ -185,11 +185,9 @@ def derivative(x, u, p, wind):
     wind : ndarray, shape (6,)
         NED wind then body-axis wind (m/s).
 
-    Returns
-    -------
-    ndarray, shape (17,)
+    out : ndarray (N_STATES,)
+        Written with d/dt of every state; nothing is returned.
     """
-    out = np.empty(N_STATES)
     max_e, max_a, max_r = p[_pi.I_MAX_E], p[_pi.I_MAX_A], p[_pi.I_MAX_R]
     # Deflections are read through the travel limits so a state set from outside
     # cannot produce forces beyond them.
@@ -247,4 +245,11 @@ def derivative(x, u, p, wind):
                                   p[_pi.I_TAU_R], p[_pi.I_RATE_R])
     out[DELTA_T] = _actuator_rate(x[DELTA_T], u[IN_THROTTLE], 0.0, 1.0,
                                   p[_pi.I_TAU_T], p[_pi.I_RATE_T])
+
+
+@njit(cache=True)
+def derivative(x, u, p, wind):
+    """Time derivative of the state (allocating form of :func:`derivative_into`)."""
+    out = np.empty(N_STATES)
+    derivative_into(x, u, p, wind, out)
     return out

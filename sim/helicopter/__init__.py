@@ -18,7 +18,7 @@ from sim.airframe import Airframe
 from sim.errors import SimConfigError
 from sim.helicopter.model import (
     A_S, B_S, COL, INPUT_NAMES, LAT, LON, N_INPUTS, N_SERVOS, N_STATES, PED, R_FB, SERVO_COL,
-    SERVO_LAT, SERVO_LON, SERVO_PED, SERVO_POS, SERVO_RATE, STATE_NAMES, STICK_LIMIT, derivative,
+    SERVO_LAT, SERVO_LON, SERVO_PED, SERVO_POS, SERVO_RATE, STATE_NAMES, STICK_LIMIT, derivative, derivative_into,
     servo_positions,
 )
 from sim.helicopter.params import (
@@ -33,7 +33,7 @@ from sim.rotations import euler_to_quat
 
 __all__ = [
     "AIRFRAME", "HelicopterParams", "RotorDerived", "derived", "pack", "initial_state",
-    "derivative", "servo_positions", "collective_pitch", "tail_pitch",
+    "derivative", "derivative_into", "servo_positions", "collective_pitch", "tail_pitch",
     "trim_hover", "trim_flight", "TrimResult", "TrimError", "FlightCondition",
     "FLIGHT_CONDITIONS", "TRIM_TOLERANCE",
     "STATE_NAMES", "INPUT_NAMES", "N_STATES", "N_INPUTS", "N_SERVOS", "STICK_LIMIT",
@@ -73,6 +73,7 @@ AIRFRAME = Airframe(
     input_names=INPUT_NAMES,
     input_limits=tuple((-STICK_LIMIT, STICK_LIMIT) for _ in INPUT_NAMES),
     derivative=derivative,
+    derivative_into=derivative_into,
     params_type=HelicopterParams,
     pack=pack,
     initial_state=initial_state,

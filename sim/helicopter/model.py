@@ -68,7 +68,7 @@ __all__ = [
     "A_S", "B_S", "R_FB", "SERVO_POS", "SERVO_RATE", "N_SERVOS", "N_STATES",
     "LAT", "LON", "COL", "PED", "N_INPUTS", "STICK_LIMIT",
     "SERVO_LAT", "SERVO_LON", "SERVO_COL", "SERVO_PED",
-    "STATE_NAMES", "INPUT_NAMES", "derivative", "servo_positions",
+    "STATE_NAMES", "INPUT_NAMES", "derivative", "derivative_into", "servo_positions",
 ]
 
 # Airframe states after the rigid body.
@@ -108,12 +108,14 @@ def servo_positions(x):
 
 
 @njit(cache=True)
-def _ground_contact(x, p, rot, force, moment):
+def _ground_contact(x, p, force, moment):
     """Add the skid contact forces and moments (body axes) to ``force``/``moment``."""
     gx, gy, gz = p[I_GEAR_X], p[I_GEAR_Y], p[I_GEAR_Z]
-    # No point can reach the ground while the CG is higher than this.
+    # No point can reach the ground while the CG is higher than this; the
+    # rotation is only built past this test, so flight pays nothing for contact.
     if x[PD] + math.sqrt(gx * gx + gy * gy + gz * gz) - gz <= 0.0:
         return
+    rot = quat_to_dcm(x[QW:QZ + 1])
     k = 0.25 * p[I_GROUND_K]
     c = 0.25 * p[I_GROUND_C]
     mu, ct = p[I_GROUND_MU], 0.25 * p[I_FRICTION_C]
@@ -160,7 +162,7 @@ def _ground_contact(x, p, rot, force, moment):
 
 
 @njit(cache=True)
-def derivative(x, u, p, wind):
+def derivative_into(x, u, p, wind, out):
     """Time derivative of the helicopter state.
 
     Parameters
@@ -174,11 +176,9 @@ def derivative(x, u, p, wind):
     wind : ndarray (6,)
         NED wind then body-axis wind (m/s).
 
-    Returns
-    -------
-    ndarray (N_STATES,)
+    out : ndarray (N_STATES,)
+        Written with d/dt of every state; nothing is returned.
     """
-    out = np.empty(N_STATES)
     wn, zeta = p[I_SERVO_WN], p[I_SERVO_ZETA]
     for k in range(N_SERVOS):
         pos, rate = x[SERVO_POS + k], x[SERVO_RATE + k]
@@ -228,12 +228,18 @@ def derivative(x, u, p, wind):
     moment[1] = iyy * (p[I_MAS] * a_s + p[I_MBS] * b_s + p[I_MU] * ua + p[I_MV] * va)
     moment[2] = izz * (p[I_NV] * va + p[I_NR] * rr) + p[I_TAIL_ARM] * tail - torque
 
-    rot = quat_to_dcm(x[QW:QZ + 1])
-    _ground_contact(x, p, rot, force, moment)
+    _ground_contact(x, p, force, moment)
     rigid_body_derivative(x, force, moment, m, ixx, iyy, izz, p[I_IXZ], out)
 
     tau = p[I_TAU]
     out[A_S] = -qr - a_s / tau + p[I_ABS] * b_s + p[I_ALAT] * d_lat + p[I_ALON] * d_lon
     out[B_S] = -pr - b_s / tau + p[I_BAS] * a_s + p[I_BLAT] * d_lat + p[I_BLON] * d_lon
     out[R_FB] = rr - p[I_GYRO_WASHOUT] * r_fb
+
+
+@njit(cache=True)
+def derivative(x, u, p, wind):
+    """Time derivative of the state (allocating form of :func:`derivative_into`)."""
+    out = np.empty(N_STATES)
+    derivative_into(x, u, p, wind, out)
     return out

@@ -12,7 +12,7 @@ from sim.errors import SimConfigError
 from sim.fixedwing import (
     AIRFRAME, FixedWingParams, aero_derivatives, ground_state, pack, trim_level, trim_turn,
 )
-from sim.fixedwing.model import DELTA_A, DELTA_E, DELTA_R, DELTA_T, derivative
+from sim.fixedwing.model import DELTA_A, DELTA_E, DELTA_R, DELTA_T, derivative, derivative_into
 from sim.integrate import rk4_step
 from sim.linearize import linearize
 from sim.rigid_body import GRAVITY, PD, PN, QW, QZ, U, V, W
@@ -203,11 +203,11 @@ def test_plane_rests_on_its_gear_and_can_take_off():
 def test_rk4_step_is_fast(trim25):
     x, u = trim25.state.copy(), trim25.command
     packed, wind = pack(FixedWingParams()), np.zeros(6)
-    x = rk4_step(derivative, x, u, packed, wind, 0.0025)
+    x = rk4_step(derivative_into, x, u, packed, wind, 0.0025)
     n = 20000
     start = time.perf_counter()
     for _ in range(n):
-        x = rk4_step(derivative, x, u, packed, wind, 0.0025)
+        x = rk4_step(derivative_into, x, u, packed, wind, 0.0025)
     rate = n / (time.perf_counter() - start)
     assert rate > 20000  # target 50 000+ on an idle machine; lenient for loaded CI
 

@@ -249,7 +249,7 @@ def test_wind_acts_through_the_air_velocity():
 
 def test_rk4_step_runs():
     trim = heli.trim_hover()
-    x = rk4_step(heli.derivative, trim.state, trim.command, heli.pack(heli.HelicopterParams()),
+    x = rk4_step(heli.derivative_into, trim.state, trim.command, heli.pack(heli.HelicopterParams()),
                  np.zeros(6), 0.0025)
     assert np.all(np.isfinite(x)) and x.shape == (heli.N_STATES,)
 

@@ -15,10 +15,8 @@ INERTIA = np.array([0.8244, 1.135, 1.759, 0.1204])  # Aerosonde Jx Jy Jz Jxz
 
 
 @njit
-def _free_body(x, u, p, wind):
-    out = np.zeros_like(x)
+def _free_body(x, u, p, wind, out):
     rigid_body_derivative(x, np.zeros(3), np.zeros(3), 1.0, p[0], p[1], p[2], p[3], out)
-    return out
 
 
 def _rest_state():
@@ -67,6 +65,7 @@ def test_euler_quaternion_round_trip():
 def test_gravity_appears_in_body_axes_when_pitched():
     x = _rest_state()
     x[QW:QW + 4] = euler_to_quat(0.0, math.radians(30.0), 0.0)
-    xdot = _free_body(x, np.zeros(1), INERTIA, np.zeros(6))
+    xdot = np.zeros(N_RIGID)
+    _free_body(x, np.zeros(1), INERTIA, np.zeros(6), xdot)
     assert xdot[U] == pytest.approx(-GRAVITY * math.sin(math.radians(30.0)))
     assert xdot[W] == pytest.approx(GRAVITY * math.cos(math.radians(30.0)))

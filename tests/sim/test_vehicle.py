@@ -20,15 +20,16 @@ def _trim(name):
     return trim.state, trim.command
 
 
+@pytest.mark.parametrize("parallel", [False, True])
 @pytest.mark.parametrize("name", AIRFRAME_NAMES)
-def test_batch_of_n_equals_n_single_runs(name):
+def test_batch_of_n_equals_n_single_runs(name, parallel):
     airframe = get_airframe(name)
     x0, u0 = _trim(name)
     rng = np.random.default_rng(7)
     n, steps = 5, 400
     commands = u0 + 0.05 * rng.standard_normal((steps, n, airframe.n_inputs))
     winds = 0.5 * rng.standard_normal((steps, n, 6))
-    batch = Batch(airframe, n, states=np.tile(x0, (n, 1)))
+    batch = Batch(airframe, n, states=np.tile(x0, (n, 1)), parallel=parallel)
     singles = [Vehicle(airframe, state=x0) for _ in range(n)]
     for k in range(steps):
         batch.step(commands[k], winds[k])
