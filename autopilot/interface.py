@@ -164,3 +164,9 @@ class FlightInterface(Protocol):
                             yaw: float | None) -> CommandOutcome:
         """Guided-mode target in the local NED frame about home (``None`` = not set)."""
         ...
+
+    def aux_function(self, function: int, position: int) -> CommandOutcome:
+        """Optional: switch an ArduPilot aux function (RCx_OPTION number, e.g. 184 SystemID)
+        to ``position`` 0 low, 1 middle, 2 high (MAV_CMD_DO_AUX_FUNCTION). Flight code
+        without this method makes the command server answer MAV_RESULT_UNSUPPORTED."""
+        ...
