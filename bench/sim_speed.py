@@ -11,8 +11,10 @@ Prints a table, then one JSON line with every figure and the ratios.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
+import tempfile
 import time
 
 import numpy as np
@@ -69,16 +71,19 @@ def measure_batch(name, n, seconds):
 def measure_jsbsim(seconds):
     import jsbsim
 
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.load_model("c172x")
-    fdm.set_dt(DT)
-    fdm["ic/h-sl-ft"] = 3000.0
-    fdm["ic/vc-kts"] = 100.0
-    fdm.run_ic()
-    fdm["propulsion/set-running"] = -1
-    fdm["fcs/throttle-cmd-norm"] = 0.8
-    return _rate(fdm.run, seconds)
+    # c172x writes a CSV log into the working directory: keep it out of the tree.
+    with tempfile.TemporaryDirectory() as scratch, contextlib.chdir(scratch):
+        fdm = jsbsim.FGFDMExec(None)
+        fdm.set_debug_level(0)
+        fdm.load_model("c172x")
+        fdm.disable_output()
+        fdm.set_dt(DT)
+        fdm["ic/h-sl-ft"] = 3000.0
+        fdm["ic/vc-kts"] = 100.0
+        fdm.run_ic()
+        fdm["propulsion/set-running"] = -1
+        fdm["fcs/throttle-cmd-norm"] = 0.8
+        return _rate(fdm.run, seconds)
 
 
 def main(argv=None):
