@@ -1,0 +1,99 @@
+"""Errors raised by the ground station.
+
+Every error a user can meet derives from `GcsError` and from the builtin that fits it,
+so callers can catch either. Service-specific errors (param, mission, command) live in
+their service modules and derive from these.
+"""
+
+__all__ = [
+    "GcsError",
+    "ConnectionStringError",
+    "LinkError",
+    "LinkLostError",
+    "VehicleNotFoundError",
+    "OperationTimeout",
+    "FileFormatError",
+    "UnknownModeError",
+]
+
+
+class GcsError(Exception):
+    """Base class of every ground-station error."""
+
+
+class ConnectionStringError(GcsError, ValueError):
+    """A connection string could not be parsed.
+
+    Parameters
+    ----------
+    url : str
+        The offending connection string.
+    reason : str
+        What is wrong with it.
+    """
+
+    def __init__(self, url, reason):
+        self.url = url
+        self.reason = reason
+        super().__init__(f"bad connection string {url!r}: {reason}")
+
+
+class LinkError(GcsError, ConnectionError):
+    """A link could not be opened or failed while open."""
+
+
+class LinkLostError(LinkError):
+    """The vehicle stopped sending heartbeats during an operation."""
+
+
+class VehicleNotFoundError(GcsError, TimeoutError):
+    """No heartbeat from the requested system id arrived in time."""
+
+
+class OperationTimeout(GcsError, TimeoutError):
+    """A protocol operation ran out of retries without an answer."""
+
+
+class FileFormatError(GcsError, ValueError):
+    """A file could not be read; names the place and the field.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    line : int or None
+        1-based line number (byte offset for binary files), if known.
+    field : str or None
+        The field that is wrong, if known.
+    reason : str
+        What is wrong.
+    """
+
+    def __init__(self, path, line, field, reason):
+        self.path = str(path)
+        self.line = line
+        self.field = field
+        self.reason = reason
+        where = self.path
+        if line is not None:
+            where += f", line {line}"
+        if field is not None:
+            where += f", field {field!r}"
+        super().__init__(f"{where}: {reason}")
+
+
+class UnknownModeError(GcsError, ValueError):
+    """A flight mode name is not valid for the vehicle type.
+
+    Parameters
+    ----------
+    name : str
+        The requested mode.
+    valid : list of str
+        The mode names this vehicle type knows.
+    """
+
+    def __init__(self, name, valid):
+        self.name = name
+        self.valid = sorted(valid)
+        super().__init__(f"unknown mode {name!r}; valid modes: {', '.join(self.valid)}")

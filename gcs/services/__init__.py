@@ -1,0 +1,3 @@
+"""MAVLink service clients, one module per service (param, mission, command, telemetry)."""
+
+__all__ = []

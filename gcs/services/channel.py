@@ -1,0 +1,253 @@
+"""What a service needs from the link, and the driver that runs protocol operations.
+
+A protocol operation is a sans-I/O state machine (`Operation`): it gets an injected
+``send`` callable, is fed messages and timeouts with the current time, and exposes its
+next ``deadline``. `run_operation` drives one on the event loop through a `Channel`;
+tests drive it by hand with a fake clock.
+"""
+
+import asyncio
+
+from gcs.errors import LinkLostError, OperationTimeout
+
+__all__ = ["Channel", "HubChannel", "Operation", "RetryTimer", "RttEstimator", "run_operation"]
+
+# a vehicle that has sent nothing for this long is gone, s (any message counts)
+LINK_LOST_AFTER = 5.0
+
+
+class RttEstimator:
+    """Smoothed round-trip time (Jacobson/Karels), shared by a vehicle's services.
+
+    Parameters
+    ----------
+    minimum : float
+        Floor of the retransmission timeout, s.
+    """
+
+    def __init__(self, minimum=0.02):
+        self.minimum = minimum
+        self.srtt = None
+        self.rttvar = 0.0
+
+    def sample(self, rtt):
+        """Add one round trip measured on a request that was sent only once."""
+        if rtt < 0:
+            return
+        if self.srtt is None:
+            self.srtt, self.rttvar = rtt, rtt / 2
+        else:
+            self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt)
+            self.srtt = 0.875 * self.srtt + 0.125 * rtt
+
+    def timeout(self, ceiling):
+        """Retransmission timeout, s, never above `ceiling` (used until RTT is known)."""
+        if self.srtt is None:
+            return ceiling
+        return min(ceiling, max(self.minimum, self.srtt + 4 * self.rttvar))
+
+
+class RetryTimer:
+    """Timeout and bounded retries for one protocol step.
+
+    Starts at the adaptive timeout, grows by 1.5x per retransmission up to `ceiling`,
+    and measures the round trip only for requests sent once (Karn's rule).
+
+    Parameters
+    ----------
+    rtt : RttEstimator
+    ceiling : float
+        Longest wait for one answer, s.
+    retries : int
+        Retransmissions allowed before the step fails.
+    adaptive : bool
+        False waits `ceiling` every time: for answers that take processing time on the
+        vehicle (commands), not just a round trip.
+    """
+
+    def __init__(self, rtt, ceiling, retries, adaptive=True):
+        self.rtt = rtt
+        self.ceiling = ceiling
+        self.retries = retries
+        self.adaptive = adaptive
+        self.attempts = 0
+        self.sent_at = None
+        self._timeout = None
+
+    def sent(self, now, first):
+        """Record a transmission; `first` resets the retry count (a new step)."""
+        if not self.adaptive:
+            self.attempts = 0 if first else self.attempts + 1
+            self._timeout = self.ceiling
+        elif first:
+            self.attempts = 0
+            self._timeout = self.rtt.timeout(self.ceiling)
+        else:
+            self.attempts += 1
+            self._timeout = min(self.ceiling, self._timeout * 1.5)
+        self.sent_at = now
+        return now + self._timeout
+
+    def answered(self, now):
+        """Record the answer to the current step (feeds the RTT estimate)."""
+        if self.attempts == 0 and self.sent_at is not None:
+            self.rtt.sample(now - self.sent_at)
+
+    @property
+    def exhausted(self):
+        """True when no retransmission is left."""
+        return self.attempts >= self.retries
+
+
+class Operation:
+    """Base class of protocol operations (one transfer or command each).
+
+    Subclasses implement `start`, `handle_message` and `handle_timeout`, set
+    `deadline` and call `finish` or `fail`.
+
+    Attributes
+    ----------
+    done : bool
+    result : object
+    error : Exception or None
+    deadline : float or None
+        When `handle_timeout` is due, monotonic s.
+    """
+
+    def __init__(self):
+        self.done = False
+        self.result = None
+        self.error = None
+        self.deadline = None
+
+    def start(self, now):
+        """Send the first message."""
+        raise NotImplementedError
+
+    def handle_message(self, msg, now):
+        """Process one message from the target system."""
+        raise NotImplementedError
+
+    def handle_timeout(self, now):
+        """Called once `deadline` has passed."""
+        raise NotImplementedError
+
+    def finish(self, result=None):
+        """Complete successfully with `result`."""
+        self.done, self.result, self.deadline = True, result, None
+
+    def fail(self, error):
+        """Complete with `error` (raised by `run_operation`)."""
+        self.done, self.error, self.deadline = True, error, None
+
+
+class Channel:
+    """The link as a service sees it: one target vehicle.
+
+    Attributes
+    ----------
+    system_id, component_id : int
+        The target.
+    rtt : RttEstimator
+    """
+
+    system_id = 0
+    component_id = 0
+
+    def send(self, msg):
+        """Send one message to the vehicle."""
+        raise NotImplementedError
+
+    def subscribe(self, callback):
+        """Deliver the vehicle's messages to ``callback(msg)``; returns a canceller."""
+        raise NotImplementedError
+
+    def now(self):
+        """Monotonic time, s."""
+        raise NotImplementedError
+
+    def last_heard_age(self):
+        """Seconds since anything arrived from the vehicle."""
+        raise NotImplementedError
+
+
+class HubChannel(Channel):
+    """A `Channel` onto a `gcs.link.Hub`.
+
+    Parameters
+    ----------
+    hub : Hub
+    system_id, component_id : int
+    """
+
+    def __init__(self, hub, system_id, component_id=1):
+        self.hub = hub
+        self.system_id = system_id
+        self.component_id = component_id
+        self.rtt = RttEstimator()
+
+    def send(self, msg):
+        self.hub.send(msg)
+
+    def subscribe(self, callback):
+        return self.hub.subscribe(callback, self.system_id)
+
+    def now(self):
+        return self.hub.clock()
+
+    def last_heard_age(self):
+        stats = self.hub.sender_statistics(self.system_id)
+        if not stats:
+            return float("inf")
+        return self.now() - max(s.last_heard for s in stats.values())
+
+
+async def run_operation(op, channel, link_lost_after=LINK_LOST_AFTER):
+    """Run `op` against `channel` until it finishes.
+
+    Returns
+    -------
+    object
+        The operation's result.
+
+    Raises
+    ------
+    Exception
+        The operation's error, or `LinkLostError` if the vehicle falls silent (also
+        when a timeout came while nothing at all was heard from the vehicle).
+    """
+    wake = asyncio.Event()
+    started = channel.now()
+
+    def on_message(msg):
+        if not op.done:
+            op.handle_message(msg, channel.now())
+            wake.set()
+
+    cancel = channel.subscribe(on_message)
+    try:
+        op.start(channel.now())
+        while not op.done:
+            delay = 0.25 if op.deadline is None else op.deadline - channel.now()
+            if delay > 0:
+                wake.clear()
+                try:
+                    await asyncio.wait_for(wake.wait(), min(delay, 0.5))
+                except asyncio.TimeoutError:
+                    pass
+            now = channel.now()
+            if not op.done and op.deadline is not None and now >= op.deadline:
+                op.handle_timeout(now)
+            if not op.done and channel.last_heard_age() > link_lost_after:
+                op.fail(LinkLostError(
+                    f"link to vehicle {channel.system_id} lost (silent for {link_lost_after:g} s)"))
+    finally:
+        cancel()
+    if isinstance(op.error, OperationTimeout):
+        silent = channel.last_heard_age()
+        if silent >= 1.0 and channel.now() - silent <= started:
+            raise LinkLostError(f"link to vehicle {channel.system_id} lost (silent for "
+                                f"{silent:.1f} s): {op.error}")
+    if op.error is not None:
+        raise op.error
+    return op.result
