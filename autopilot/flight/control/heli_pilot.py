@@ -1,0 +1,160 @@
+"""The helicopter's shared controllers behind one small API the modes call.
+
+Modes decide *what* to fly (a position, a climb rate, a level attitude); this
+module runs the cascade of :mod:`heli_position` and :mod:`heli_attitude` and
+keeps the resulting stick outputs. On the ground the outer loops and
+integrators are relaxed and the collective held at ``H_COL_LAND_MIN``, so
+nothing winds up before take-off.
+"""
+
+from __future__ import annotations
+
+import math
+
+from autopilot.flight.control.heli_attitude import HeliAttitudeControl
+from autopilot.flight.control.heli_position import HeliPositionControl
+from autopilot.flight.control.wpnav import TrackFollower
+from autopilot.flight.estimator.base import NavState
+from autopilot.params import ParamStore
+
+__all__ = ["HeliPilot"]
+
+
+class HeliPilot:
+    """Attitude, position and track controllers of one helicopter.
+
+    Attributes
+    ----------
+    outputs : (lateral, longitudinal, collective, pedal)
+        Normalised stick outputs of the last step.
+    yaw_target : float or None
+        Heading being held (rad); set on the first position or attitude step.
+    """
+
+    def __init__(self, params: ParamStore):
+        self.params = params
+        self.attitude = HeliAttitudeControl(params)
+        self.position = HeliPositionControl(params)
+        self.track = TrackFollower(params)
+        self.outputs = (0.0, 0.0, params.get("H_COL_LAND_MIN"), params.get("H_YAW_TRIM"))
+        self.yaw_target: float | None = None
+        self.nav_roll = 0.0
+        self.nav_pitch = 0.0
+
+    def reset(self) -> None:
+        """Forget integrators and the held heading (e.g. after landing)."""
+        self.attitude.reset()
+        self.position.reset_xy()
+        self.position.reset_z()
+        self.yaw_target = None
+
+    def _yaw(self, nav: NavState, yaw: float | None) -> float:
+        if yaw is not None:
+            self.yaw_target = yaw
+        elif self.yaw_target is None:
+            self.yaw_target = nav.yaw
+        return self.yaw_target
+
+    def idle(self, nav: NavState) -> None:
+        """Landed or disarmed: level cyclic, low collective, integrators held at zero."""
+        trim = self.attitude.trim
+        self.attitude.reset()
+        self.position.reset_xy()
+        self.position.reset_z()
+        self.yaw_target = None
+        self.nav_roll = self.nav_pitch = 0.0
+        self.outputs = (0.0, 0.0, trim.col_land_min, trim.yaw_trim)
+
+    def fly_to(self, nav: NavState, dt: float, pos, vel_ff=(0.0, 0.0, 0.0), yaw: float | None = None,
+               climb_rate: float | None = None, on_ground: bool = False) -> None:
+        """Hold or track ``pos`` (estimator NED) with velocity feed-forward ``vel_ff``.
+
+        ``pos`` may be ``None`` to fly ``vel_ff`` only. ``on_ground`` relaxes the
+        horizontal loop (taking off: the skids still hold the vehicle).
+        """
+        out = self.position.update(nav, dt, pos, vel_ff, climb_rate=climb_rate, relax_xy=on_ground)
+        heading = self._yaw(nav, yaw)
+        self.nav_roll, self.nav_pitch = out.roll, out.pitch
+        lat, lon, ped = self.attitude.update(nav, out.roll, out.pitch, dt, yaw=heading, relax=on_ground)
+        self.outputs = (lat, lon, out.collective, ped)
+
+    def fly_level(self, nav: NavState, dt: float, collective: float | None = None,
+                  climb_rate: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> None:
+        """Level attitude (or ``roll``/``pitch``) with the heading held.
+
+        Give ``collective`` to set it directly (STABILIZE), or ``climb_rate`` to
+        hold a vertical speed with the collective loop (ALT_HOLD, LAND without GPS).
+        """
+        heading = self._yaw(nav, None)
+        if collective is None:
+            out = self.position.update(nav, dt, None, (0.0, 0.0, 0.0),
+                                       climb_rate=0.0 if climb_rate is None else climb_rate, relax_xy=True)
+            collective = out.collective
+        self.nav_roll, self.nav_pitch = roll, pitch
+        lat, lon, ped = self.attitude.update(nav, roll, pitch, dt, yaw=heading)
+        self.outputs = (lat, lon, collective, ped)
+
+    def hold_altitude(self, nav: NavState, dt: float, down: float) -> None:
+        """Level attitude, height held at ``down`` (ALT_HOLD with centred sticks)."""
+        heading = self._yaw(nav, None)
+        out = self.position.update(nav, dt, (nav.position_ned[0], nav.position_ned[1], down),
+                                   relax_xy=True)
+        self.nav_roll = self.nav_pitch = 0.0
+        lat, lon, ped = self.attitude.update(nav, 0.0, 0.0, dt, yaw=heading)
+        self.outputs = (lat, lon, out.collective, ped)
+
+    # -- what the flight controller asks of any pilot ------------------
+    def takeoff(self, fc, altitude: float):
+        """GCS take-off, MAVSDK-style: switch to GUIDED, then climb to ``altitude``."""
+        from autopilot.interface import CommandOutcome, Outcome
+
+        if fc.mode.mode_number != fc.registry.guided:
+            result = fc._switch_mode(fc.registry.guided, "take-off")
+            if not result.ok:
+                return result
+        problem = fc.mode.start_takeoff(altitude)
+        if problem:
+            return CommandOutcome(Outcome.DENIED, problem)
+        return CommandOutcome(Outcome.ACCEPTED)
+
+    def land(self, fc):
+        """GCS land: LAND mode."""
+        from autopilot.interface import CommandOutcome, Outcome
+
+        if fc.mode.mode_number == fc.registry.failsafe_land:
+            return CommandOutcome(Outcome.ACCEPTED, "already landing")
+        return fc._switch_mode(fc.registry.failsafe_land, "GCS land")
+
+    def set_speed(self, speed: float) -> None:
+        self.track.speed_override = speed
+
+    def check_speed(self, fc, speed: float) -> str | None:
+        limit = self.position.limits.vel_xy_max
+        if speed > limit:
+            return f"speed {speed:g} m/s above PSC_VEL_XY_MAX {limit:g}"
+        return None
+
+    def cut_throttle(self) -> None:
+        """Nothing to cut: the disarmed helicopter already idles."""
+
+    def throttle_fraction(self) -> float:
+        """Collective as 0..1 (VFR_HUD throttle)."""
+        return min(1.0, max(0.0, 0.5 * (self.outputs[2] + 1.0)))
+
+    def nav_bearing(self, nav: NavState) -> float:
+        """Heading the controller is steering to (rad)."""
+        return self.yaw_target if self.yaw_target is not None else nav.yaw
+
+    def crosstrack_error(self) -> float:
+        """Distance of the vehicle from the track (m); the carrot makes it small."""
+        return 0.0
+
+    @staticmethod
+    def heading_to(nav: NavState, target) -> float | None:
+        """Heading from the vehicle to ``target``, or None when it is within 2 m."""
+        dn = target[0] - nav.position_ned[0]
+        de = target[1] - nav.position_ned[1]
+        if math.hypot(dn, de) < 2.0:
+            return None
+        return math.atan2(de, dn)
+

@@ -1,0 +1,304 @@
+"""The plane's shared controllers behind one small API the modes call.
+
+Lateral: L1 guidance (:mod:`l1`) gives a bank demand for a track, a loiter
+circle or a heading. Longitudinal: TECS (:mod:`tecs`) gives pitch and throttle
+for a height and an airspeed. The attitude loops (:mod:`plane_attitude`) turn
+bank and pitch into surface deflections, which are normalised here for the
+:class:`~autopilot.hal.ActuatorCommand` (positive aileron rolls right, positive
+elevator pitches nose up, positive rudder yaws right).
+
+Navigation parameters that belong to the plane's modes (``WP_*``, ``RTL_*``,
+``TKOFF_*``, ``LAND_*``) are declared here with the pilot that flies them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from autopilot.flight.control.l1 import L1_PARAMS, L1Control, L1Output
+from autopilot.flight.control.plane_attitude import PLANE_ATTITUDE_PARAMS, PlaneAttitudeControl, SurfaceDemand
+from autopilot.flight.control.tecs import TECS_PARAMS, Tecs, TecsOutput
+from autopilot.flight.estimator.base import NavState
+from autopilot.flight.paramsets import BoundParams
+from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
+
+__all__ = ["PlaneNavParams", "PLANE_NAV_PARAMS", "PLANE_PARAMS", "PlanePilot"]
+
+
+@dataclass(frozen=True)
+class WpParams:
+    """``WP_*``: waypoint acceptance and loiter radius."""
+
+    radius: float
+    loiter_rad: float
+
+
+@dataclass(frozen=True)
+class PlaneRtlParams:
+    """``RTL_*``: return altitude and loiter radius."""
+
+    altitude: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class TakeoffParams:
+    """``TKOFF_*``: take-off climb."""
+
+    alt: float
+    thr_max: float
+    pitch_deg: float
+    rotate_spd: float
+
+
+@dataclass(frozen=True)
+class PlaneLandParams:
+    """``LAND_*``: approach and flare."""
+
+    flare_alt: float
+    pitch_deg: float
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """``SERVO_*``: the surface throw at full servo output (rad) and the elevator trim."""
+
+    ail_throw: float
+    elev_throw: float
+    rud_throw: float
+
+
+@dataclass(frozen=True)
+class PlaneNavParams:
+    """All navigation parameter sets of the plane (for tools and tests)."""
+
+    wp: WpParams
+    rtl: PlaneRtlParams
+    takeoff: TakeoffParams
+    land: PlaneLandParams
+
+
+PLANE_NAV_PARAMS = (
+    param_group(
+        "SERVO_",
+        ParamSpec("AIL_THROW", 0.5, "rad", (0.01, 1.5), increment=0.01, user="Advanced",
+                  description="Aileron deflection at full servo output (airframe calibration)"),
+        ParamSpec("ELEV_THROW", 0.6, "rad", (0.01, 1.5), increment=0.01, user="Advanced",
+                  description="Elevator deflection at full servo output (airframe calibration)"),
+        ParamSpec("RUD_THROW", 0.5, "rad", (0.01, 1.5), increment=0.01, user="Advanced",
+                  description="Rudder deflection at full servo output (airframe calibration)"),
+    ),
+    (
+        ParamSpec("SERVO2_TRIM", 1603, "PWM", (1000, 2000), increment=1.0,
+                  description="Elevator trim pulse (1500 = neutral, higher = nose up)"),
+        ParamSpec("AIRSPEED_CRUISE", 25.0, "m/s", (5.0, 100.0), increment=0.5,
+                  description="Airspeed flown in automatic modes"),
+        ParamSpec("INITIAL_MODE", 0, "", type=ParamType.INT8,
+                  values={0: "MANUAL", 5: "FBWA", 10: "AUTO", 11: "RTL", 12: "LOITER", 13: "TAKEOFF",
+                          15: "GUIDED"},
+                  description="Mode at start-up"),
+    ),
+    param_group(
+        "WP_",
+        ParamSpec("RADIUS", 30.0, "m", (1.0, 500.0), increment=1.0,
+                  description="Distance at which a waypoint counts as reached (turn anticipation)"),
+        ParamSpec("LOITER_RAD", 80.0, "m", (-500.0, 500.0), increment=1.0,
+                  description="Loiter radius; negative loiters anticlockwise"),
+    ),
+    param_group(
+        "RTL_",
+        ParamSpec("ALTITUDE", 100.0, "m", (-1.0, 1000.0), increment=1.0,
+                  description="Height above home for RTL (-1 = keep the current height)"),
+        ParamSpec("RADIUS", 0.0, "m", (-500.0, 500.0), increment=1.0,
+                  description="Loiter radius over home (0 = WP_LOITER_RAD)"),
+    ),
+    param_group(
+        "TKOFF_",
+        ParamSpec("ALT", 50.0, "m", (5.0, 500.0), increment=1.0,
+                  description="Take-off altitude above home in TAKEOFF mode"),
+        ParamSpec("THR_MAX", 1.0, "", (0.1, 1.0), increment=0.05,
+                  description="Throttle (0..1) during the take-off climb"),
+        ParamSpec("PITCH_DEG", 10.0, "deg", (0.0, 30.0), increment=1.0,
+                  description="Pitch during the take-off climb"),
+        ParamSpec("ROTATE_SPD", 15.0, "m/s", (0.0, 50.0), increment=0.5,
+                  description="Airspeed at which the ground roll rotates into the climb"),
+    ),
+    param_group(
+        "LAND_",
+        ParamSpec("FLARE_ALT", 3.0, "m", (0.5, 20.0), increment=0.5,
+                  description="Height above home where the landing flare starts"),
+        ParamSpec("PITCH_DEG", 2.0, "deg", (-10.0, 15.0), increment=0.5,
+                  description="Pitch held in the flare"),
+    ),
+)
+
+PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *PLANE_NAV_PARAMS)
+
+
+class PlanePilot:
+    """L1, TECS and attitude control of one plane.
+
+    Attributes
+    ----------
+    outputs : (aileron, elevator, throttle, rudder)
+        Normalised outputs of the last step.
+    airspeed_target : float or None
+        DO_CHANGE_SPEED override (m/s); ``None`` flies ``TECS_THR_CRUISE``'s cruise speed.
+    """
+
+    def __init__(self, params: ParamStore):
+        self.params = params
+        self.attitude = PlaneAttitudeControl(params)
+        self.tecs = Tecs(params)
+        self.l1 = L1Control(params)
+        self.wp = BoundParams(params, WpParams, "WP_")
+        self.rtl = BoundParams(params, PlaneRtlParams, "RTL_")
+        self.takeoff_params = BoundParams(params, TakeoffParams, "TKOFF_")
+        self.land_params = BoundParams(params, PlaneLandParams, "LAND_")
+        self.servo = BoundParams(params, ServoParams, "SERVO_")
+        self.airspeed_target: float | None = None
+        self.attitude.reset(self.trim_surfaces(), airspeed=self.cruise_speed)
+        self.outputs = (0.0, self.elevator_trim(), 0.0, 0.0)
+        self.nav_roll = 0.0
+        self.nav_pitch = 0.0
+        self.last_l1: L1Output | None = None
+        self.last_tecs: TecsOutput | None = None
+        self._engaged = False
+
+    # -- speeds ------------------------------------------------------------
+    @property
+    def cruise_speed(self) -> float:
+        """The airspeed flown: DO_CHANGE_SPEED's, else ``AIRSPEED_CRUISE``."""
+        if self.airspeed_target is not None:
+            return self.airspeed_target
+        return self.params.get("AIRSPEED_CRUISE")
+
+    def elevator_trim(self) -> float:
+        """Normalised elevator trim (``SERVO2_TRIM``), nose up positive."""
+        return (self.params.get("SERVO2_TRIM") - 1500.0) / 500.0
+
+    def trim_surfaces(self) -> SurfaceDemand:
+        """The trim deflections in the airframe's convention (radians)."""
+        return SurfaceDemand(0.0, -self.elevator_trim() * self.servo.value.elev_throw, 0.0)
+
+    def set_speed(self, speed: float) -> None:
+        self.airspeed_target = speed
+
+    def check_speed(self, fc, speed: float) -> str | None:
+        p = self.tecs.params
+        if not p.spd_min <= speed <= p.spd_max:
+            return f"airspeed {speed:g} m/s outside TECS_SPD_MIN..TECS_SPD_MAX ({p.spd_min:g}..{p.spd_max:g})"
+        return None
+
+    # -- outputs -----------------------------------------------------------
+    def _set(self, surf: SurfaceDemand, throttle: float) -> None:
+        t = self.servo.value
+        # SurfaceDemand is in the airframe's convention (radians; +δe nose down,
+        # +δr nose left); the normalised channels use the pilot's, scaled by the throw.
+        clip = lambda x: min(1.0, max(-1.0, x))  # noqa: E731 - local shorthand
+        self.outputs = (clip(surf.aileron / t.ail_throw), clip(-surf.elevator / t.elev_throw),
+                        min(1.0, max(0.0, throttle)), clip(-surf.rudder / t.rud_throw))
+
+    def reset(self) -> None:
+        """Next automatic step starts TECS and the attitude loops from the vehicle's state."""
+        self._engaged = False
+        self.l1.reset()
+
+    def _engage(self, nav: NavState) -> None:
+        if not self._engaged:
+            throttle = self.outputs[2]
+            self.tecs.reset(nav, throttle=throttle)
+            self._engaged = True
+
+    def idle(self, nav: NavState) -> None:
+        self.manual(nav)
+
+    def manual(self, nav: NavState) -> None:
+        """Neutral sticks: surfaces at trim, throttle at cruise (no RC transmitter)."""
+        self._engaged = False
+        self.attitude.reset(self.trim_surfaces(), airspeed=nav.airspeed)
+        self.nav_roll, self.nav_pitch = nav.roll, nav.pitch
+        self.outputs = (0.0, self.elevator_trim(), self.tecs.params.thr_cruise, 0.0)
+
+    def cut_throttle(self) -> None:
+        a, e, _, r = self.outputs
+        self.outputs = (a, e, 0.0, r)
+
+    def fly_attitude(self, nav: NavState, dt: float, bank: float, pitch: float, throttle: float,
+                     rudder: float = 0.0) -> None:
+        """Fly a bank and pitch with a given throttle (FBWA, take-off, flare).
+
+        ``rudder`` (normalised, positive right) is added to the yaw damper's output,
+        for steering on the ground.
+        """
+        self._engaged = False
+        self.nav_roll, self.nav_pitch = bank, pitch
+        self._set(self.attitude.update(nav, bank, pitch, dt), throttle)
+        if rudder:
+            a, e, t, r = self.outputs
+            self.outputs = (a, e, t, min(1.0, max(-1.0, r + rudder)))
+
+    def fly(self, nav: NavState, dt: float, bank: float, height: float,
+            airspeed: float | None = None, max_climb_rate: float | None = None) -> None:
+        """Bank from guidance, pitch and throttle from TECS for ``height`` (m above the origin)."""
+        self._engage(nav)
+        energy = self.tecs.update(nav, height, airspeed or self.cruise_speed, dt,
+                                  max_climb_rate=max_climb_rate)
+        self.last_tecs = energy
+        self.nav_roll, self.nav_pitch = bank, energy.pitch
+        self._set(self.attitude.update(nav, bank, energy.pitch, dt), energy.throttle)
+
+    def fly_track(self, nav: NavState, dt: float, prev_wp, next_wp, height: float) -> L1Output:
+        out = self.l1.update_waypoint(nav, prev_wp, next_wp, dt)
+        self.last_l1 = out
+        self.fly(nav, dt, out.bank, height)
+        return out
+
+    def fly_loiter(self, nav: NavState, dt: float, center, radius: float, height: float) -> L1Output:
+        direction = -1 if radius < 0 else 1
+        out = self.l1.update_loiter(nav, center, abs(radius), direction)
+        self.last_l1 = out
+        self.fly(nav, dt, out.bank, height)
+        return out
+
+    def fly_heading(self, nav: NavState, dt: float, heading: float, height: float) -> L1Output:
+        out = self.l1.update_heading_hold(nav, heading)
+        self.last_l1 = out
+        self.fly(nav, dt, out.bank, height)
+        return out
+
+    # -- what the flight controller asks of any pilot ------------------------
+    def takeoff(self, fc, altitude: float):
+        """GCS take-off: TAKEOFF mode climbing to ``altitude`` above home."""
+        from autopilot.interface import CommandOutcome, Outcome
+
+        fc.params.set("TKOFF_ALT", min(500.0, max(5.0, altitude)), persist=False)
+        if fc.mode.mode_number == 13:
+            return CommandOutcome(Outcome.ACCEPTED, "already in TAKEOFF")
+        result = fc._switch_mode(13, "take-off")
+        return result if result.ok else CommandOutcome(Outcome.DENIED, result.reason)
+
+    def land(self, fc):
+        """GCS land: continue the mission at its landing item (as DO_LAND_START)."""
+        from autopilot.flight.mission import commands as cmd
+        from autopilot.interface import CommandOutcome, Outcome
+
+        seq = next((i for i, item in enumerate(fc.executor.items) if i > 0 and item.command == cmd.NAV_LAND),
+                   None)
+        if seq is None:
+            return CommandOutcome(Outcome.DENIED, "no landing in the mission: a plane needs an approach")
+        return fc.mission_start(seq)
+
+    def throttle_fraction(self) -> float:
+        return self.outputs[2]
+
+    def nav_bearing(self, nav: NavState) -> float:
+        return self.last_l1.nav_bearing if self.last_l1 is not None else nav.yaw
+
+    def crosstrack_error(self) -> float:
+        return self.last_l1.crosstrack_error if self.last_l1 is not None else 0.0
+
+    @staticmethod
+    def bearing(a, b) -> float:
+        return math.atan2(b[1] - a[1], b[0] - a[0])

@@ -1,0 +1,533 @@
+"""The vehicle runner: the one place where the simulator and the flight code meet.
+
+Per control period (10 ms at the default rates) the runner samples the
+simulated sensors from the true state into a :class:`~autopilot.hal.SensorFrame`,
+lets the :class:`~autopilot.flight.FlightController` compute its
+:class:`~autopilot.hal.ActuatorCommand`, maps it onto the airframe's inputs and
+advances the physics by four 2.5 ms RK4 steps with the wind. Between periods
+it polls the MAVLink endpoint (telemetry, commands, parameters), which reads
+the runner's simulated clock.
+
+Scheduling:
+
+* real time (``speedup=1``) and ``speedup=X``: simulated time is held to X
+  times wall-clock time by sleeping between periods (never busy-waiting);
+* ``lockstep``: as fast as the host allows; every clock is simulated time.
+
+A simple battery model (state-of-charge dependent open-circuit voltage, sag
+with current through an internal resistance, current from rotor or propeller
+load) feeds the battery readings. Ground contact is the simulator's.
+
+Example
+-------
+>>> runner = Runner(RunnerConfig(frame="heli", links=(), lockstep=True))  # doctest: +SKIP
+>>> runner.run_for(5.0)                                                    # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from numba import njit
+
+from autopilot.flight import FlightController, flight_param_groups
+from autopilot.flight.estimator import ComplementaryEstimator, TruthEstimator
+from autopilot.hal import ActuatorCommand, GpsReading, SensorFrame, TruthSample
+from autopilot.params import ParamStore
+from sim.airframe import get_airframe
+from sim.errors import SimConfigError
+from sim.geodesy import GeodeticPoint
+from sim.integrate import rk4_into
+from sim.rigid_body import PD, PE, PN, QW, QZ, U, W, air_velocity_body
+from sim.rotations import quat_to_dcm
+from sim.sensors import Baro, BaroConfig, Gps, GpsConfig, Imu, ImuConfig, Mag, MagConfig
+from sim.vehicle import Vehicle
+from sim.wind import DrydenConfig, GustConfig, SteadyWindConfig, WindConfig, WindField
+
+__all__ = [
+    "RunnerConfig", "Runner", "BatteryModel", "parse_wind", "parse_home", "DEFAULT_HOME",
+    "EndpointFactory",
+]
+
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)  # lat_deg, lon_deg, alt AMSL (PX4's SITL field)
+HELI_TURBULENCE_AIRSPEED = 5.0   # m/s: frozen-turbulence speed floor for a hovering vehicle
+PLANE_CRUISE = 25.0              # m/s, trim speed of the airborne start
+PLANE_START_ALTITUDE = 100.0     # m above home for the airborne start
+AIRSPEED_NOISE = 0.2             # m/s, 1σ of the simulated pitot
+
+EndpointFactory = Callable[[FlightController, ParamStore, Callable[[], float]], Any]
+
+
+@dataclass(frozen=True)
+class BatteryModel:
+    """A lithium-polymer pack.
+
+    Attributes
+    ----------
+    cells : int
+    capacity_mah : float
+    cell_full, cell_empty : float
+        Open-circuit cell voltage at full and empty charge (V), linear in between.
+    resistance : float
+        Pack internal resistance (Ω).
+    idle_current : float
+        Avionics and idle draw (A).
+    max_current : float
+        Current at full collective or throttle (A).
+    """
+
+    cells: int = 12
+    capacity_mah: float = 10000.0
+    cell_full: float = 4.2
+    cell_empty: float = 3.5
+    resistance: float = 0.02
+    idle_current: float = 1.0
+    max_current: float = 120.0
+
+    def voltage(self, consumed_mah: float, current: float) -> float:
+        """Terminal voltage after ``consumed_mah`` drawing ``current`` amps."""
+        soc = min(1.0, max(0.0, 1.0 - consumed_mah / self.capacity_mah))
+        return self.cells * (self.cell_empty + (self.cell_full - self.cell_empty) * soc) - self.resistance * current
+
+    def current(self, load: float) -> float:
+        """Current for a load fraction 0..1 (power grows as load^1.5, like rotor power)."""
+        load = min(1.0, max(0.0, load))
+        return self.idle_current + self.max_current * load ** 1.5
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Everything needed to build and run one simulated vehicle.
+
+    Attributes
+    ----------
+    frame : ``"heli"`` or ``"plane"``
+    sysid : int
+        MAVLink system id.
+    links : tuple of str
+        MAVLink connection strings; empty for no MAVLink (offline tests).
+    home : (lat_deg, lon_deg, alt_amsl)
+    speedup : float
+        Simulated seconds per wall second (1 = real time); ignored in lockstep.
+    lockstep : bool
+        Run as fast as possible on the simulated clock.
+    params_path : str or None
+        ``.param`` file loaded at start and written on every accepted change.
+    seed : int
+        Seeds the sensors and the turbulence.
+    wind : str
+        Wind specification (see :func:`parse_wind`); ``""`` for calm air.
+    estimator : ``"complementary"`` or ``"truth"``
+        ``"truth"`` (truth pass-through) is a test option only.
+    airborne : bool
+        Plane only: start in trimmed level flight at 25 m/s, 100 m above home.
+    heading : float
+        Initial heading (rad).
+    physics_rate, control_rate : float
+        Hz; the physics rate must be a whole multiple of the control rate.
+    mavlink_rate : float
+        Hz at which the endpoint is polled.
+    """
+
+    frame: str = "heli"
+    sysid: int = 1
+    links: tuple[str, ...] = ("udpout:127.0.0.1:14550",)
+    home: tuple[float, float, float] = DEFAULT_HOME
+    speedup: float = 1.0
+    lockstep: bool = False
+    params_path: str | None = None
+    seed: int = 0
+    wind: str = ""
+    estimator: str = "complementary"
+    airborne: bool = False
+    heading: float = 0.0
+    physics_rate: float = 400.0
+    control_rate: float = 100.0
+    mavlink_rate: float = 50.0
+    battery: BatteryModel = field(default_factory=BatteryModel)
+
+    def __post_init__(self):
+        if self.frame not in ("heli", "plane"):
+            raise SimConfigError("frame", f"unknown frame {self.frame!r}; choose heli or plane")
+        if not 1 <= int(self.sysid) <= 255:
+            raise SimConfigError("sysid", f"must be 1..255, got {self.sysid}")
+        if not (math.isfinite(self.speedup) and 0.01 <= self.speedup <= 1000.0):
+            raise SimConfigError("speedup", f"must be 0.01..1000, got {self.speedup}")
+        if self.estimator not in ("complementary", "truth"):
+            raise SimConfigError("estimator", f"must be complementary or truth, got {self.estimator!r}")
+        ratio = self.physics_rate / self.control_rate
+        if self.control_rate <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise SimConfigError("physics_rate", "must be a whole multiple of control_rate")
+        parse_home(self.home)
+
+
+def parse_home(home) -> tuple[float, float, float]:
+    """Validate ``(lat_deg, lon_deg, alt_amsl)`` (or the text ``"LAT,LON,ALT"``)."""
+    if isinstance(home, str):
+        parts = home.split(",")
+        if len(parts) != 3:
+            raise SimConfigError("home", f"expected LAT,LON,ALT, got {home!r}")
+        try:
+            home = tuple(float(p) for p in parts)
+        except ValueError:
+            raise SimConfigError("home", f"expected three numbers, got {home!r}") from None
+    lat, lon, alt = (float(v) for v in home)
+    if not all(math.isfinite(v) for v in (lat, lon, alt)):
+        raise SimConfigError("home", "values must be finite")
+    if not -89.0 <= lat <= 89.0:
+        raise SimConfigError("home", f"latitude {lat:g} outside -89..89")
+    if not -180.0 <= lon <= 180.0:
+        raise SimConfigError("home", f"longitude {lon:g} outside -180..180")
+    if not -500.0 <= alt <= 9000.0:
+        raise SimConfigError("home", f"altitude {alt:g} outside -500..9000 m")
+    return lat, lon, alt
+
+
+def parse_wind(spec: str, frame: str = "heli", altitude: float = 10.0) -> WindConfig:
+    """Wind from text: parts joined by ``+``.
+
+    ``steady:SPEED,FROM_DEG[,DOWN]``
+        Steady wind (m/s) blowing from FROM_DEG (clockwise from north).
+    ``dryden:PRESET[,ALTITUDE]``
+        Dryden turbulence; PRESET is ``light``, ``moderate``, ``severe`` (MIL-F-8785C
+        low altitude at ALTITUDE m, default ``altitude``) or ``beard_mclain_light`` /
+        ``beard_mclain_moderate``.
+    ``gust:AMPLITUDE,LENGTH,START[,AXIS]``
+        A 1 − cosine gust (m/s, m, s) on AXIS (north, east, down, u, v, w; default w).
+
+    Raises
+    ------
+    SimConfigError
+        naming the malformed part.
+    """
+    steady = SteadyWindConfig()
+    gusts: list[GustConfig] = []
+    turbulence = None
+    airspeed = HELI_TURBULENCE_AIRSPEED if frame == "heli" else PLANE_CRUISE
+    for part in (p.strip() for p in spec.split("+") if p.strip()):
+        kind, _, args = part.partition(":")
+        values = [a.strip() for a in args.split(",")] if args else []
+        kind = kind.strip().lower()
+        try:
+            if kind == "steady":
+                if len(values) not in (2, 3):
+                    raise SimConfigError("wind", f"{part!r}: expected steady:SPEED,FROM_DEG[,DOWN]")
+                nums = [float(v) for v in values]
+                steady = SteadyWindConfig(speed=nums[0], direction_from=math.radians(nums[1]),
+                                          down=nums[2] if len(nums) == 3 else 0.0)
+            elif kind == "dryden":
+                if len(values) not in (1, 2) or not values[0]:
+                    raise SimConfigError("wind", f"{part!r}: expected dryden:PRESET[,ALTITUDE]")
+                alt = float(values[1]) if len(values) == 2 else altitude
+                turbulence = DrydenConfig.from_preset(values[0], airspeed=airspeed, altitude=alt)
+            elif kind == "gust":
+                if len(values) not in (3, 4):
+                    raise SimConfigError("wind", f"{part!r}: expected gust:AMPLITUDE,LENGTH,START[,AXIS]")
+                amp, length, start = (float(v) for v in values[:3])
+                axis = values[3] if len(values) == 4 else "w"
+                gusts.append(GustConfig(amplitude=amp, length=length, start_time=start, axis=axis,
+                                        speed=airspeed))
+            else:
+                raise SimConfigError("wind", f"{part!r}: unknown kind {kind!r}; use steady, dryden or gust")
+        except SimConfigError as exc:
+            if exc.field == "wind":
+                raise
+            raise SimConfigError("wind", f"{part!r}: {exc}") from None
+        except ValueError:
+            raise SimConfigError("wind", f"{part!r}: values must be numbers") from None
+    return WindConfig(steady=steady, gusts=tuple(gusts), turbulence=turbulence)
+
+
+@njit
+def _advance(deriv_into, x, u, p, winds, dt, work):
+    """RK4 steps of ``dt`` on ``x`` in place, one per row of ``winds``, in one compiled call.
+
+    One call per control period instead of one per physics step: dispatching a
+    compiled derivative from Python costs more than the step itself.
+    """
+    for k in range(winds.shape[0]):
+        rk4_into(deriv_into, x, u, p, winds[k], dt, work, x)
+
+
+class Runner:
+    """One simulated vehicle with its flight code (and MAVLink endpoint).
+
+    Parameters
+    ----------
+    config : RunnerConfig
+    endpoint_factory : callable(flight, params, clock) -> endpoint, optional
+        Builds the MAVLink endpoint (anything with ``poll(now)`` and ``close()``);
+        the default builds :class:`autopilot.mavlink.MavlinkEndpoint` on
+        ``config.links`` when there are any.
+
+    Attributes
+    ----------
+    flight : FlightController
+    params : ParamStore
+    vehicle : sim.vehicle.Vehicle
+    time : float
+        Simulated seconds since start.
+    """
+
+    def __init__(self, config: RunnerConfig | None = None, endpoint_factory: EndpointFactory | None = None):
+        self.config = config = RunnerConfig() if config is None else config
+        self.airframe = get_airframe(config.frame)
+        self.dt_physics = 1.0 / config.physics_rate
+        self.dt_control = 1.0 / config.control_rate
+        self.substeps = int(round(config.physics_rate / config.control_rate))
+        self.time = 0.0
+        self._ticks = 0
+        self._stopping = False
+
+        lat, lon, alt = parse_home(config.home)
+        self.home = GeodeticPoint(lat=math.radians(lat), lon=math.radians(lon), alt=alt)
+        seeds = np.random.SeedSequence(config.seed).spawn(6)
+        self.imu = Imu(ImuConfig(rate=config.control_rate), seed=seeds[0])
+        self.gps = Gps(GpsConfig(home=self.home), seed=seeds[1])
+        self.baro = Baro(BaroConfig(origin_altitude=alt), seed=seeds[2])
+        self.mag = Mag(MagConfig(), seed=seeds[3])
+        self._airspeed_rng = np.random.default_rng(seeds[4])
+        start_alt = PLANE_START_ALTITUDE if config.frame == "plane" else 0.0
+        self.wind = WindField(parse_wind(config.wind, config.frame, altitude=max(10.0, start_alt)),
+                              dt=self.dt_physics, seed=seeds[5])
+
+        self.vehicle = Vehicle(self.airframe, state=self._initial_state(), dt=self.dt_physics)
+        self._u = self._neutral_input()
+        self._wind_now = np.array(self.wind.value, dtype=float)
+        self._winds = np.zeros((self.substeps, 6))
+        self._work = np.empty((5, self.airframe.n_states))
+
+        self.params = ParamStore(flight_param_groups(config.frame))
+        # The magnetic model's declination, as ArduPilot's COMPASS_AUTODEC would find it.
+        self.params.set("COMPASS_DEC", self.mag.config.declination, persist=False)
+        if config.params_path is not None:
+            path = Path(config.params_path)
+            self.params.path = path
+            if path.exists():
+                self.warnings = self.params.load_file(path, persist=False)
+            else:
+                self.warnings = []
+        else:
+            self.warnings = []
+        if config.frame == "plane" and config.airborne and "INITIAL_MODE" not in self._file_values():
+            # An airborne start needs stabilisation from the first step.
+            self.params.set("INITIAL_MODE", 5, persist=False)
+        self.messages: list[tuple[float, int, str]] = []
+        self.endpoint = None
+        estimator = TruthEstimator() if config.estimator == "truth" else ComplementaryEstimator(
+            self.params, rate=config.control_rate)
+        self.flight = FlightController(config.frame, self.params, estimator, on_message=self._message)
+        if config.frame == "plane" and config.airborne:
+            # Launched from home earlier: home is the configured point on the ground.
+            self.flight.set_home(lat, lon, alt)
+            self.flight.land_detector.force(False, self.flight.nav)
+            self.flight._was_landed = False
+        self._consumed_mah = 0.0
+        self._current = config.battery.idle_current
+        self._last_gps_time = -math.inf
+        self._gps_reading = GpsReading()
+        self.endpoint = None
+        if endpoint_factory is not None:
+            self.endpoint = endpoint_factory(self.flight, self.params, self.clock)
+        elif config.links:
+            from autopilot.mavlink import MavlinkEndpoint
+
+            self.endpoint = MavlinkEndpoint(self.flight, self.params, config.sysid, list(config.links),
+                                            self.clock)
+        self._mavlink_every = max(1, int(round(config.control_rate / config.mavlink_rate)))
+
+    # ------------------------------------------------------------ building
+    def _initial_state(self) -> np.ndarray:
+        cfg = self.config
+        params = self.airframe.default_params()
+        if cfg.frame == "heli":
+            return self.airframe.initial_state(params, yaw=cfg.heading)
+        from sim.fixedwing import ground_state, initial_state
+
+        if cfg.airborne:
+            return initial_state(params, airspeed=PLANE_CRUISE, altitude=PLANE_START_ALTITUDE,
+                                 heading=cfg.heading)
+        return ground_state(params, heading=cfg.heading)
+
+    def _file_values(self) -> dict[str, float]:
+        """Parameters the user's file sets (empty without one)."""
+        path = self.config.params_path
+        if path is None or not Path(path).exists():
+            return {}
+        from autopilot.params.store import parse_param_text
+
+        return parse_param_text(Path(path).read_text(), str(path))[0]
+
+    def _neutral_input(self) -> np.ndarray:
+        if self.config.frame == "plane" and self.config.airborne:
+            from sim.fixedwing import trim_level
+
+            return np.array(trim_level(airspeed=PLANE_CRUISE, altitude=PLANE_START_ALTITUDE,
+                                       heading=self.config.heading).command, dtype=float)
+        return np.zeros(self.airframe.n_inputs)
+
+    def _message(self, severity: int, text: str) -> None:
+        self.messages.append((self.time, severity, text))
+        if self.endpoint is not None and hasattr(self.endpoint, "statustext"):
+            self.endpoint.statustext(severity, text)
+
+    # --------------------------------------------------------------- clock
+    def clock(self) -> float:
+        """Simulated seconds (every MAVLink rate and timeout runs on it)."""
+        return self.time
+
+    # ------------------------------------------------------------- sensing
+    def sense(self) -> SensorFrame:
+        """Sample every sensor from the true state into a SensorFrame."""
+        x = self.vehicle.state
+        t = self.time
+        xdot = self.airframe.derivative(x, self._u, self.vehicle.packed, self._wind_now)
+        imu = self.imu.read(t, x, xdot)
+        fix = self.gps.read(t, x)
+        if fix is not None and fix.time != self._last_gps_time:
+            self._last_gps_time = fix.time
+            self._gps_reading = GpsReading(
+                time=fix.time, lat_deg=math.degrees(fix.lat), lon_deg=math.degrees(fix.lon),
+                alt_amsl=fix.alt, vel_ned=fix.vel_ned, fix_type=fix.fix_type,
+                satellites=fix.satellites, hdop=fix.hdop, valid=fix.fix_type >= 2)
+        baro = self.baro.read(t, x)
+        mag = self.mag.read(t, x)
+        airspeed = math.nan
+        if self.config.frame == "plane":
+            air = air_velocity_body(x, self._wind_now)
+            airspeed = max(0.0, float(math.sqrt(air[0] ** 2 + air[1] ** 2 + air[2] ** 2))
+                           + AIRSPEED_NOISE * float(self._airspeed_rng.standard_normal()))
+        voltage = self.config.battery.voltage(self._consumed_mah, self._current)
+        truth = self._truth() if self.config.estimator == "truth" else None
+        return SensorFrame(time=t, gyro=imu.gyro, accel=imu.accel, gps=self._gps_reading,
+                           baro_alt=baro.altitude, mag=mag.field, airspeed=airspeed,
+                           battery_voltage=voltage, battery_current=self._current, truth=truth)
+
+    def _truth(self) -> TruthSample:
+        x = self.vehicle.state
+        rot = quat_to_dcm(x[QW:QZ + 1])
+        vel = rot @ x[U:W + 1]
+        h = self.home
+        return TruthSample(position_ned=(float(x[PN]), float(x[PE]), float(x[PD])),
+                           velocity_ned=tuple(float(v) for v in vel),
+                           quaternion=tuple(float(q) for q in x[QW:QZ + 1]),
+                           rates=tuple(float(r) for r in x[10:13]),
+                           origin=(math.degrees(h.lat), math.degrees(h.lon), h.alt))
+
+    # ------------------------------------------------------------ actuating
+    def actuate(self, command: ActuatorCommand) -> np.ndarray:
+        """Map normalised channels onto the airframe's inputs (and the battery load)."""
+        ch = command.channels
+        if self.config.frame == "heli":
+            lateral, longitudinal, collective, pedal = ch
+            u = np.array([lateral, longitudinal, collective, pedal], dtype=float)
+            load = max(0.0, (collective + 0.05) / 1.05) if command.armed else 0.0
+        else:
+            aileron, elevator, throttle, rudder = ch
+            lim = self.airframe.input_limits
+            throttle = throttle if command.armed else 0.0
+            # Beard & McLain signs: +δe pitches nose down, +δr yaws nose left.
+            u = np.array([-elevator * lim[0][1], aileron * lim[1][1], -rudder * lim[2][1], throttle],
+                         dtype=float)
+            load = throttle
+        u = np.where(np.isfinite(u), u, 0.0)
+        for i, (lo, hi) in enumerate(self.airframe.input_limits):
+            u[i] = min(hi, max(lo, u[i]))
+        self._current = self.config.battery.current(load)
+        return u
+
+    # ----------------------------------------------------------------- loop
+    def step(self, periods: int = 1) -> None:
+        """Advance ``periods`` control periods (flight code once, physics ``substeps`` times)."""
+        for _ in range(periods):
+            frame = self.sense()
+            command = self.flight.update(frame, self.dt_control)
+            self._u = self.actuate(command)
+            vehicle = self.vehicle
+            winds = self._winds
+            for k in range(self.substeps):
+                winds[k] = self.wind.update(self.dt_physics, vehicle.state)
+            self._wind_now = winds[-1].copy()
+            _advance(self.airframe.derivative_into, vehicle.state, self._u, vehicle.packed,
+                     winds, self.dt_physics, self._work)
+            vehicle.time += self.substeps * self.dt_physics
+            self._consumed_mah += self._current * self.dt_control / 3.6
+            self._ticks += 1
+            self.time = self._ticks * self.dt_control
+            if self.endpoint is not None and self._ticks % self._mavlink_every == 0:
+                self.endpoint.poll(self.time)
+
+    def run_for(self, seconds: float) -> None:
+        """Advance ``seconds`` of simulated time as fast as possible."""
+        self.step(max(0, int(round(seconds / self.dt_control))))
+
+    def run_until(self, predicate: Callable[["Runner"], bool], timeout: float,
+                  check_every: float = 0.1) -> bool:
+        """Step until ``predicate(self)`` holds (True) or ``timeout`` simulated s pass (False)."""
+        end = self.time + timeout
+        n = max(1, int(round(check_every / self.dt_control)))
+        while self.time < end - 1e-9:
+            self.step(n)
+            if predicate(self):
+                return True
+        return predicate(self)
+
+    def run(self, duration: float | None = None, should_stop: Callable[[], bool] | None = None,
+            sleep: Callable[[float], None] = _time.sleep,
+            wall_clock: Callable[[], float] = _time.monotonic) -> None:
+        """The main loop, paced by the configured scheduling, until stopped.
+
+        Parameters
+        ----------
+        duration : float, optional
+            Simulated seconds to run (default: until stopped).
+        should_stop : callable() -> bool, optional
+            Polled every period (signal handlers set it).
+        """
+        end = math.inf if duration is None else self.time + duration
+        wall0, sim0 = wall_clock(), self.time
+        rate = None if self.config.lockstep else self.config.speedup
+        while self.time < end - 1e-9 and not self._stopping:
+            if should_stop is not None and should_stop():
+                break
+            self.step()
+            if rate is not None:
+                ahead = (self.time - sim0) / rate - (wall_clock() - wall0)
+                if ahead > 0.0:
+                    sleep(ahead)
+                elif ahead < -1.0:
+                    # Far behind (host too slow): re-anchor rather than sprint to catch up.
+                    wall0, sim0 = wall_clock(), self.time
+
+    def stop(self) -> None:
+        """Ask :meth:`run` to return after the current period."""
+        self._stopping = True
+
+    def close(self) -> None:
+        """Close the MAVLink endpoint (idempotent)."""
+        if self.endpoint is not None:
+            self.endpoint.close()
+            self.endpoint = None
+
+    # ------------------------------------------------------------- truth
+    @property
+    def true_position_ned(self) -> tuple[float, float, float]:
+        """True NED position about home (m)."""
+        x = self.vehicle.state
+        return float(x[PN]), float(x[PE]), float(x[PD])
+
+    @property
+    def true_velocity_ned(self) -> tuple[float, float, float]:
+        x = self.vehicle.state
+        vel = quat_to_dcm(x[QW:QZ + 1]) @ x[U:W + 1]
+        return float(vel[0]), float(vel[1]), float(vel[2])
+
+    @property
+    def true_quaternion(self) -> tuple[float, float, float, float]:
+        x = self.vehicle.state
+        return tuple(float(q) for q in x[QW:QZ + 1])
