@@ -56,6 +56,7 @@ class VehicleState:
     armed: bool = False
     system_status: int = 0
     last_heartbeat: float = float("-inf")
+    time_boot: float = None  # the vehicle's own clock (s since boot): simulated time on an emulator
     latitude_deg: float = None
     longitude_deg: float = None
     altitude_msl: float = None
@@ -171,6 +172,7 @@ class TelemetryClient:
 
     def _attitude(self, msg):
         s = self.state
+        s.time_boot = msg.time_boot_ms * 1e-3
         s.roll, s.pitch, s.yaw = msg.roll, msg.pitch, msg.yaw
         s.roll_rate, s.pitch_rate, s.yaw_rate = msg.rollspeed, msg.pitchspeed, msg.yawspeed
 

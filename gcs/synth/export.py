@@ -1,0 +1,146 @@
+"""Export of verified controllers as ArduPilot-style ``.param`` files (``NAME,VALUE`` lines).
+
+State-space controller (discrete, order n ≤ 9), prefix ``SSC`` by default:
+
+=================  ===========================================================
+name               value
+=================  ===========================================================
+SSC_ORDER          n
+SSC_DT             sample time (s)
+SSC_Aij            A[i, j], i, j = 0 … n−1 (row-major)
+SSC_Bi             B[i, 0]
+SSC_Ci             C[0, i]
+SSC_D              D[0, 0]
+SSC_UMIN/UMAX      output saturation (plant input units)
+SSC_CRC            checksum (INT32), below
+=================  ===========================================================
+
+Checksum: CRC-32 (zlib/IEEE 802.3 polynomial, as `zlib.crc32`) of the little-endian
+IEEE-754 float32 bytes of, in this order, ORDER, DT, A row-major, B, C, D, UMIN, UMAX
+(each value first rounded to float32, which is what the vehicle stores), taken as an
+unsigned 32-bit integer and written as the signed two's-complement INT32 (the vehicle
+reinterprets the parameter as MAV_PARAM_TYPE_INT32). The autopilot recomputes it from
+the values it holds and refuses the set on a mismatch. Names are ≤ 16 characters.
+"""
+
+import math
+import re
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+import control as ct
+
+from .errors import SynthesisError
+
+__all__ = ["controller_params", "param_crc", "export_controller", "export_pid",
+           "format_params"]
+
+_NAME = re.compile(r"^[A-Z][A-Z0-9_]{0,15}$")
+
+
+def _f32(x):
+    return struct.unpack("<f", struct.pack("<f", float(x)))[0]
+
+
+def param_crc(order, dt, A, B, C, D, umin, umax):
+    """SSC_CRC as defined in the module docstring (signed INT32)."""
+    values = [order, dt] + list(np.ravel(A)) + list(np.ravel(B)) + list(np.ravel(C)) + \
+        list(np.ravel(D)) + [umin, umax]
+    data = b"".join(struct.pack("<f", float(v)) for v in values)
+    crc = zlib.crc32(data) & 0xFFFFFFFF
+    return crc - (1 << 32) if crc >= (1 << 31) else crc
+
+
+def controller_params(Kd, umin, umax, prefix="SSC"):
+    """Name → value dict for a discrete SISO state-space controller (values float32-rounded)."""
+    if not isinstance(Kd, (ct.StateSpace, ct.TransferFunction)):
+        raise SynthesisError("the controller must be a python-control LTI object")
+    if not ct.isdtime(Kd, strict=True):
+        raise SynthesisError("export needs a discrete controller (discretise it at the on-board rate)")
+    Kd = ct.ss(Kd)
+    if Kd.ninputs != 1 or Kd.noutputs != 1:
+        raise SynthesisError("only SISO controllers can be exported")
+    n = Kd.nstates
+    if n > 9:
+        raise SynthesisError(f"controller order {n} > 9: reduce it first (names SSC_Aij need "
+                             "single-digit indices)")
+    if not (np.isfinite(umin) and np.isfinite(umax) and umin < umax):
+        raise SynthesisError(f"need finite UMIN < UMAX, got {umin}, {umax}")
+    if not re.fullmatch(r"[A-Z][A-Z0-9]{0,7}", prefix):
+        raise SynthesisError(f"bad prefix {prefix!r} (upper-case letters/digits, <= 8 chars)")
+    mats = [Kd.A, Kd.B, Kd.C, Kd.D]
+    if not all(np.all(np.isfinite(m)) for m in mats):
+        raise SynthesisError("the controller has non-finite entries")
+    dt = float(Kd.dt)
+    A, B, C, D = (np.vectorize(_f32)(m) if m.size else m for m in mats)
+    params = {f"{prefix}_ORDER": n, f"{prefix}_DT": _f32(dt)}
+    for i in range(n):
+        for j in range(n):
+            params[f"{prefix}_A{i}{j}"] = float(A[i, j])
+    for i in range(n):
+        params[f"{prefix}_B{i}"] = float(B[i, 0])
+    for i in range(n):
+        params[f"{prefix}_C{i}"] = float(C[0, i])
+    params[f"{prefix}_D"] = float(D[0, 0])
+    params[f"{prefix}_UMIN"] = _f32(umin)
+    params[f"{prefix}_UMAX"] = _f32(umax)
+    params[f"{prefix}_CRC"] = param_crc(n, dt, A, B, C, D, umin, umax)
+    return params
+
+
+def _text(value):
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return str(int(value))
+    f32 = _f32(value)
+    if not math.isfinite(f32):
+        raise SynthesisError(f"value {value!r} does not fit a float32 parameter")
+    for digits in range(1, 10):   # shortest text that reads back to the same float32
+        text = f"{f32:.{digits}g}"
+        if _f32(float(text)) == f32:
+            return text
+    return repr(f32)
+
+
+def format_params(params):
+    """``NAME,VALUE`` lines in insertion order."""
+    for name in params:
+        if not _NAME.match(name):
+            raise SynthesisError(f"bad parameter name {name!r} (A-Z, 0-9, _, <= 16 chars)")
+    return "".join(f"{name},{_text(v)}\n" for name, v in params.items())
+
+
+def _refuse_unless_passed(report):
+    if report is None:
+        raise SynthesisError("export needs a gate report: run gcs.synth.gate.verify_design first")
+    report.raise_if_failed()
+
+
+def export_controller(path, Kd, report, umin, umax, prefix="SSC"):
+    """Write a verified discrete controller as a ``.param`` file; returns the dict written.
+
+    Raises
+    ------
+    SynthesisError
+        (`GateFailure`) if ``report`` failed; nothing is written.
+    """
+    _refuse_unless_passed(report)
+    params = controller_params(Kd, umin, umax, prefix)
+    text = format_params(params)
+    Path(path).write_text(text, encoding="utf-8")
+    return params
+
+
+def export_pid(path, gains, report=None, require_report=True):
+    """Write PID gains (``{name: value}``, names chosen by the caller) as a ``.param`` file."""
+    if require_report:
+        _refuse_unless_passed(report)
+    if not gains:
+        raise SynthesisError("no gains to export")
+    for name, v in gains.items():
+        if not np.isfinite(v):
+            raise SynthesisError(f"gain {name} is not finite")
+    text = format_params(dict(gains))
+    Path(path).write_text(text, encoding="utf-8")
+    return dict(gains)
