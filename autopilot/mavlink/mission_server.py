@@ -14,6 +14,11 @@ them, so AUTOPILOT_VERSION does not advertise MISSION_FENCE/MISSION_RALLY.
 
 Coordinates: global frames carry degrees (1e7 integers in MISSION_ITEM_INT); for
 other frames ``lat_deg``/``lon_deg`` hold param5/param6 unscaled.
+
+NaN in param1..param4 means "not set / default" in MAVLink: QGroundControl writes
+``null`` for a waypoint's yaw and MAVSDK sends it as NaN. As ArduPilot does, such a
+parameter is stored as 0 (the flight code only sees finite numbers); an infinite
+one is refused with MAV_MISSION_INVALID_PARAMn.
 """
 
 from __future__ import annotations
@@ -90,9 +95,15 @@ def item_from_message(msg: Message) -> MissionItem:
         lon = e7_to_deg(msg.y) if is_int else float(msg.y)
     else:
         lat, lon = float(msg.x), float(msg.y)
+    p1, p2, p3, p4 = (_unset_to_zero(v) for v in (msg.param1, msg.param2, msg.param3, msg.param4))
     return MissionItem(command=msg.command, frame=normalise_frame(msg.frame),
-                       param1=msg.param1, param2=msg.param2, param3=msg.param3, param4=msg.param4,
+                       param1=p1, param2=p2, param3=p3, param4=p4,
                        lat_deg=lat, lon_deg=lon, alt=msg.z, autocontinue=bool(msg.autocontinue))
+
+
+def _unset_to_zero(value: float) -> float:
+    """MAVLink's NaN ("not set") as 0, ArduPilot's stored default; other values unchanged."""
+    return 0.0 if math.isnan(value) else value
 
 
 def message_from_item(item: MissionItem, seq: int, mission_type: int, target: tuple[int, int],
@@ -143,6 +154,8 @@ class UploadOperation:
         self.reason = ""
         self._sent_at = 0.0
         self._tries = 0
+        self._asked: dict[int, int] = {}   # seq -> requests sent for it
+        self._copies: dict[int, int] = {}  # seq -> copies received of it (accepted ones)
 
     @property
     def finished(self) -> bool:
@@ -157,7 +170,13 @@ class UploadOperation:
             return
         expected = len(self.items)
         if msg.seq < expected:
-            self._request(expected)  # a duplicate: our request crossed it; ask again now
+            # A duplicate. More copies than we asked for means the ground station is
+            # retransmitting because our request for the next item was lost: ask again
+            # now. Copies we asked for ourselves are echoes of our own repeated requests;
+            # answering those too would repeat every later item twice (an endless chain).
+            self._copies[msg.seq] = self._copies.get(msg.seq, 1) + 1
+            if self._copies[msg.seq] > self._asked.get(msg.seq, 0):
+                self._request(expected)
             return
         if msg.seq > expected:
             self._fail(mavlink.MAV_MISSION_INVALID_SEQUENCE, f"item {msg.seq} sent, {expected} expected")
@@ -193,6 +212,7 @@ class UploadOperation:
 
     def _request(self, seq: int, retry: bool = False) -> None:
         self._tries = self._tries + 1 if retry else 1
+        self._asked[seq] = self._asked.get(seq, 0) + 1
         self._sent_at = self._clock()
         self._send(mavlink.MAVLink_mission_request_int_message(
             self.peer.sysid, self.peer.compid, seq, self.mission_type))
@@ -370,6 +390,9 @@ class MissionServer:
         """MAV_MISSION_ACCEPTED or the error code for one item."""
         if item.command not in self.commands[mission_type]:
             return mavlink.MAV_MISSION_UNSUPPORTED
+        for n, value in enumerate((item.param1, item.param2, item.param3, item.param4)):
+            if not math.isfinite(value):
+                return mavlink.MAV_MISSION_INVALID_PARAM1 + n
         if item.command in LOCATION_COMMANDS:
             if item.frame not in self.frames:
                 return mavlink.MAV_MISSION_UNSUPPORTED_FRAME

@@ -345,6 +345,10 @@ class _TlogReplay(Transport):
 
 
 def _describe_os_error(exc):
-    if isinstance(exc, OSError) and exc.strerror:
-        return exc.strerror.lower()
+    if isinstance(exc, OSError):
+        if exc.errno and exc.errno > 0 and not isinstance(exc, socket.gaierror):
+            # asyncio's "Connect call failed ('127.0.0.1', 1)" hides the reason
+            return os.strerror(exc.errno).lower()
+        if exc.strerror:
+            return exc.strerror.lower()
     return str(exc)
