@@ -8,6 +8,9 @@ Examples
     A plane in level flight at 100 m, five times real time, in a west wind.
 ``autopilot --lockstep --mavlink udpin:127.0.0.1:14560 --mavlink udpout:127.0.0.1:14550``
     As fast as the host allows, on two links.
+``autopilot --frame heli --log-dir ./logs``
+    On-board DataFlash logs (one ``NNNNNNNN.BIN`` per arming) in ``./logs``; the
+    default is ``skyloop-logs/<frame>-sysid<N>`` in the system's temporary directory.
 
 Bad arguments give a one-line error and exit status 2; SIGINT and SIGTERM stop
 the loop at the end of the current control period and close the links.
@@ -21,7 +24,7 @@ import signal
 import sys
 from typing import Sequence
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "default_log_dir"]
 
 DEFAULT_MAVLINK = "udpout:127.0.0.1:14550"
 
@@ -65,6 +68,14 @@ def _home(text: str) -> tuple[float, float, float]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def default_log_dir(frame: str, sysid: int) -> str:
+    """Where logs go without ``--log-dir``: per frame and system id, kept across runs."""
+    import os
+    import tempfile
+
+    return os.path.join(tempfile.gettempdir(), "skyloop-logs", f"{frame}-sysid{sysid}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(
@@ -89,6 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="e.g. 'steady:5,270', 'dryden:light', 'steady:5,270+gust:3,50,20'")
     parser.add_argument("--airborne", action="store_true",
                         help="plane: start in level flight at 25 m/s, 100 m above home")
+    logs = parser.add_mutually_exclusive_group()
+    logs.add_argument("--log-dir", metavar="DIR",
+                      help="on-board log directory (default: skyloop-logs/<frame>-sysid<N> in the "
+                           "temporary directory)")
+    logs.add_argument("--no-logs", action="store_true", help="write no on-board logs")
     parser.add_argument("--duration", type=_positive_float, metavar="S",
                         help="stop after S simulated seconds (default: run until interrupted)")
     return parser
@@ -111,10 +127,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         parser.error(f"--wind: {exc}")
     links = tuple(args.mavlink) if args.mavlink else (DEFAULT_MAVLINK,)
+    log_dir = None if args.no_logs else (args.log_dir or default_log_dir(args.frame, args.sysid))
     config_kwargs = dict(frame=args.frame, sysid=args.sysid, links=links,
                          home=args.home or DEFAULT_HOME, speedup=args.speedup, lockstep=args.lockstep,
                          params_path=args.params, seed=args.seed, wind=args.wind,
-                         airborne=args.airborne)
+                         airborne=args.airborne, log_dir=log_dir)
     try:
         runner = Runner(RunnerConfig(**config_kwargs))
     except (ValueError, ParamError, OSError) as exc:
@@ -131,7 +148,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for warning in runner.warnings:
         print(f"autopilot: warning: {warning}", file=sys.stderr)
     mode = "lockstep" if args.lockstep else f"x{args.speedup:g}"
-    print(f"autopilot: {args.frame} sysid {args.sysid} on {', '.join(links)} ({mode})", file=sys.stderr)
+    print(f"autopilot: {args.frame} sysid {args.sysid} on {', '.join(links)} ({mode})"
+          + (f", logs in {log_dir}" if log_dir else ""), file=sys.stderr)
     try:
         runner.run(duration=args.duration, should_stop=lambda: stop["flag"])
     finally:

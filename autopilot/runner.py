@@ -132,6 +132,9 @@ class RunnerConfig:
         Hz; the physics rate must be a whole multiple of the control rate.
     mavlink_rate : float
         Hz at which the endpoint is polled.
+    log_dir : str or None
+        Directory of the on-board DataFlash logs (one per arming, served over the
+        MAVLink log protocol); ``None`` logs nothing.
     """
 
     frame: str = "heli"
@@ -150,6 +153,7 @@ class RunnerConfig:
     control_rate: float = 100.0
     mavlink_rate: float = 50.0
     battery: BatteryModel = field(default_factory=BatteryModel)
+    log_dir: str | None = None
 
     def __post_init__(self):
         if self.frame not in ("heli", "plane"):
@@ -331,14 +335,22 @@ class Runner:
         self._current = config.battery.idle_current
         self._last_gps_time = -math.inf
         self._gps_reading = GpsReading()
+        self.logger = None
+        if config.log_dir is not None:
+            from autopilot.onboard_log import LogStore, OnboardLogger
+
+            self.logger = OnboardLogger(LogStore(config.log_dir), self.flight)
         self.endpoint = None
         if endpoint_factory is not None:
             self.endpoint = endpoint_factory(self.flight, self.params, self.clock)
         elif config.links:
             from autopilot.mavlink import MavlinkEndpoint
 
+            logs = {} if self.logger is None else dict(log_store=self.logger.store,
+                                                       log_flush=self.logger.flush,
+                                                       log_busy=lambda: self.logger.logging)
             self.endpoint = MavlinkEndpoint(self.flight, self.params, config.sysid, list(config.links),
-                                            self.clock)
+                                            self.clock, **logs)
         self._mavlink_every = max(1, int(round(config.control_rate / config.mavlink_rate)))
 
     # ------------------------------------------------------------ building
@@ -373,6 +385,8 @@ class Runner:
 
     def _message(self, severity: int, text: str) -> None:
         self.messages.append((self.time, severity, text))
+        if getattr(self, "logger", None) is not None:
+            self.logger.message(severity, text)
         if self.endpoint is not None and hasattr(self.endpoint, "statustext"):
             self.endpoint.statustext(severity, text)
 
@@ -447,6 +461,8 @@ class Runner:
         for _ in range(periods):
             frame = self.sense()
             command = self.flight.update(frame, self.dt_control)
+            if self.logger is not None:
+                self.logger.update()
             self._u = self.actuate(command)
             vehicle = self.vehicle
             winds = self._winds
@@ -509,10 +525,12 @@ class Runner:
         self._stopping = True
 
     def close(self) -> None:
-        """Close the MAVLink endpoint (idempotent)."""
+        """Close the MAVLink endpoint and the open log (idempotent)."""
         if self.endpoint is not None:
             self.endpoint.close()
             self.endpoint = None
+        if self.logger is not None:
+            self.logger.close()
 
     # ------------------------------------------------------------- truth
     @property

@@ -137,7 +137,7 @@ class AsyncGroundStation:
 class BlockingProxy:
     """Wraps an object living on an event loop: coroutine methods become blocking calls.
 
-    Service attributes (``params``, ``mission``, ``commands``) are wrapped too. Other
+    Service attributes (``params``, ``mission``, ``commands``, ``logs``) are wrapped too. Other
     attributes are returned as they are (read them, do not mutate them).
 
     Parameters
@@ -147,7 +147,7 @@ class BlockingProxy:
         ``runner(coroutine, timeout)`` runs a coroutine on the loop and returns its result.
     """
 
-    _WRAPPED = ("params", "mission", "commands", "telemetry")
+    _WRAPPED = ("params", "mission", "commands", "telemetry", "logs")
 
     def __init__(self, target, runner):
         object.__setattr__(self, "_target", target)

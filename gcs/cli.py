@@ -1,4 +1,7 @@
-"""The ``gcs`` command: mission and parameter work from the shell.
+"""The ``gcs`` command: mission and parameter work from the shell, or the app.
+
+``gcs`` with no subcommand (or ``gcs app --connect URL ...``) opens the terminal
+ground station (`gcs.app`).
 
 Every failure is one line on stderr and an exit code, never a traceback:
 
@@ -18,6 +21,7 @@ import asyncio
 import enum
 import sys
 
+from gcs import excite_command, logs_command
 from gcs.api import connect_async
 from gcs.errors import (ConnectionStringError, FileFormatError, GcsError, LinkError,
                         LinkLostError, OperationTimeout, UnknownModeError,
@@ -28,12 +32,16 @@ from gcs.files.plan import Plan, write_plan
 from gcs.files.wpl import write_wpl
 from gcs.link.codec import mavlink
 from gcs.link.url import parse_connection_string
+from gcs.services.mission import MissionRejected
 from gcs.services.param import ParamValueError, diff_params
 
 __all__ = ["main", "ExitCode", "build_parser"]
 
 _MISSION_TYPES = {"mission": 0, "fence": 1, "rally": 2}
+DEFAULT_APP_URL = "udpin:0.0.0.0:14550"
 _END_COMMANDS = (mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+# how long to wait, after a refusal, for the vehicle's STATUSTEXT saying why, s
+_REASON_WAIT = 0.5
 
 
 class ExitCode(enum.IntEnum):
@@ -68,6 +76,13 @@ def build_parser():
                        help="how long to wait for the vehicle's heartbeat")
         p.add_argument("--tlog", metavar="PATH", help="write a .tlog (file or directory)")
 
+    app = sub.add_parser("app", help="the terminal ground station (also: gcs with no command)")
+    app.add_argument("--connect", action="append", metavar="URL",
+                     help=f"connection string (repeatable; default {DEFAULT_APP_URL})")
+    app.add_argument("--tlog", metavar="PATH", help="record a .tlog from the start")
+    app.add_argument("--stream-rate", type=float, default=10.0, metavar="HZ",
+                     help="telemetry rate to request from each vehicle")
+
     mission = sub.add_parser("mission", help="upload, download or fly a mission")
     msub = mission.add_subparsers(dest="action", metavar="ACTION", parser_class=_Parser)
     up = msub.add_parser("upload", help="upload a .plan or QGC WPL file")
@@ -85,6 +100,11 @@ def build_parser():
     fly.add_argument("--timeout", type=float, default=600.0, metavar="S",
                      help="give up if the mission has not ended after this long")
     link_options(fly)
+
+    mode = sub.add_parser("mode", help="switch the flight mode (waits for the heartbeat to show it)")
+    mode.add_argument("name", help="ArduPilot mode name, e.g. GUIDED, LOITER, AUTO, RTL")
+    mode.set_defaults(action="set")
+    link_options(mode)
 
     params = sub.add_parser("params", help="read, write, load, save or diff parameters")
     psub = params.add_subparsers(dest="action", metavar="ACTION", parser_class=_Parser)
@@ -109,6 +129,8 @@ def build_parser():
     diff.add_argument("--sysid", type=int, default=None)
     diff.add_argument("--wait", type=float, default=10.0)
     diff.add_argument("--tlog", metavar="PATH")
+    logs_command.add_parser(sub, link_options)
+    excite_command.add_parser(sub, link_options)
     return parser
 
 
@@ -116,14 +138,18 @@ def main(argv=None):
     """Run ``gcs``; returns the exit code."""
     try:
         args = build_parser().parse_args(argv)
-        if args.command is None or getattr(args, "action", None) is None:
-            raise _UsageError("missing command; try 'gcs mission --help' or 'gcs params --help'")
+        if args.command == "app" or (args.command is None and _interactive()):
+            return _run_app(args)
+        if getattr(args, "action", None) is None:
+            raise _UsageError("missing command; try 'gcs mission --help' or 'gcs params --help' "
+                              "(in a terminal, 'gcs' alone opens the app)")
         return int(asyncio.run(_dispatch(args)))
     except _UsageError as exc:
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except KeyboardInterrupt:
         return _fail(ExitCode.INTERRUPTED, "interrupted")
-    except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError) as exc:
+    except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError,
+            excite_command.ExciteInputError, logs_command.LogsInputError) as exc:
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except (VehicleNotFoundError, LinkLostError) as exc:
         return _fail(ExitCode.NO_VEHICLE, str(exc))
@@ -140,8 +166,21 @@ def main(argv=None):
         return _fail(ExitCode.FAILED, f"internal error ({type(exc).__name__}): {exc}")
 
 
+def _interactive():
+    return sys.stdin.isatty() and sys.stdout.isatty()
+
+
+def _run_app(args):
+    for url in getattr(args, "connect", None) or []:
+        parse_connection_string(url)
+    from gcs.app import run_app  # Textual only when the app is wanted
+    return run_app(getattr(args, "connect", None) or [DEFAULT_APP_URL],
+                   tlog=getattr(args, "tlog", None),
+                   stream_rate=getattr(args, "stream_rate", 10.0))
+
+
 async def _dispatch(args):
-    handler = _HANDLERS[(args.command, args.action)]
+    handler = getattr(args, "handler", None) or _HANDLERS[(args.command, args.action)]
     if args.command == "params" and args.action == "diff" and args.other:
         return _diff_files(args)
     if not args.connect:
@@ -164,8 +203,7 @@ async def _dispatch(args):
 # --- mission --------------------------------------------------------------------------
 async def _mission_upload(args, vehicle):
     kind = _MISSION_TYPES[args.type]
-    items = args.items
-    count = await vehicle.mission.upload(items, mission_type=kind, progress=_progress("upload"))
+    count = await _upload(vehicle, args.items, kind)
     _done(f"uploaded {count} {args.type} items to system {vehicle.system_id}")
     return ExitCode.OK
 
@@ -191,7 +229,7 @@ async def _mission_fly(args, vehicle):
     items = args.items
     if len(items) < 2:
         raise _UsageError(f"{args.plan}: the mission has no items after home")
-    await vehicle.mission.upload(items, progress=_progress("upload"))
+    await _upload(vehicle, items, 0)
     last_seq = len(items) - 1
     if vehicle.is_copter:
         altitude = args.takeoff_alt or _first_altitude(items) or 10.0
@@ -233,6 +271,32 @@ async def _mission_fly(args, vehicle):
 
 class _MissionAborted(Exception):
     pass
+
+
+async def _upload(vehicle, items, kind):
+    """Upload; a refusal carries the vehicle's STATUSTEXT (which item, why) when it sends one."""
+    since = vehicle.channel.now()
+    try:
+        return await vehicle.mission.upload(items, mission_type=kind, progress=_progress("upload"))
+    except MissionRejected as exc:
+        def warnings(s):
+            return [t.text for t in s.status_texts
+                    if t.time >= since and t.severity <= mavlink.MAV_SEVERITY_WARNING]
+        try:  # ArduPilot-style vehicles send it right after the MISSION_ACK
+            await vehicle.wait_for(warnings, _REASON_WAIT, "the vehicle's reason")
+        except GcsError:
+            pass
+        said = warnings(vehicle.state)
+        if said:
+            raise GcsError(f"{exc}; vehicle says: {' / '.join(said)}") from None
+        raise
+
+
+# --- mode -----------------------------------------------------------------------------
+async def _mode_set(args, vehicle):
+    await vehicle.set_mode(args.name)  # UnknownModeError lists the valid names
+    _done(f"system {vehicle.system_id} in mode {vehicle.state.mode}")
+    return ExitCode.OK
 
 
 # --- params ---------------------------------------------------------------------------
@@ -299,6 +363,7 @@ _HANDLERS = {
     ("mission", "fly"): _mission_fly, ("params", "get"): _params_get,
     ("params", "set"): _params_set, ("params", "load"): _params_load,
     ("params", "save"): _params_save, ("params", "diff"): _params_diff,
+    ("mode", "set"): _mode_set,
 }
 
 

@@ -14,6 +14,7 @@ from gcs.link.codec import mavlink
 from gcs.modes import mode_names, mode_number
 from gcs.services.channel import LINK_LOST_AFTER, HubChannel
 from gcs.services.command import CommandClient
+from gcs.services.log_files import LogClient
 from gcs.services.mission import MissionClient
 from gcs.services.param import ParamClient, detect_param_encoding
 from gcs.services.telemetry import TelemetryClient, VehicleState
@@ -56,7 +57,7 @@ class LinkStatus:
 
 
 class Vehicle:
-    """One vehicle: `state`, `params`, `mission`, `commands` and waiting helpers.
+    """One vehicle: `state`, `params`, `mission`, `commands`, `logs` and waiting helpers.
 
     Parameters
     ----------
@@ -78,6 +79,7 @@ class Vehicle:
         self.params = ParamClient(self.channel, detect_param_encoding(hb.autopilot))
         self.mission = MissionClient(self.channel)
         self.commands = CommandClient(self.channel)
+        self.logs = LogClient(self.channel)
         self.stream_rate = stream_rate
         self._waiters = []
         self._last_requests = {}

@@ -18,6 +18,9 @@ Behaviour follows ArduPilot where it matters to ground stations:
   ``DISARM_DELAY`` seconds landed without taking off.
 * A helicopter in a position mode that loses its position estimate for 2 s
   switches to LAND (the EKF failsafe).
+* System identification (:mod:`autopilot.flight.sysid`): the helicopter's
+  SYSTEMID mode (25), or on either vehicle MAV_CMD_DO_AUX_FUNCTION 184 (SystemID)
+  high to start and low to stop; the plane excites in whatever mode it flies.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from autopilot.flight.mission import MissionExecutor, validate_mission
 from autopilot.flight.mission import commands as cmd
 from autopilot.flight.modes.base import Mode
 from autopilot.flight.modes.registry import ModeRegistry, registry_for
+from autopilot.flight.sysid import AUX_SYSTEMID, SystemId
 from autopilot.flight.vecmath import wrap_2pi, wrap_pi
 from autopilot.hal import ActuatorCommand, SensorFrame, channels_for
 from autopilot.interface import CommandOutcome, MissionItem, Outcome, VehicleStatus
@@ -44,6 +48,7 @@ from autopilot.params import ParamStore
 __all__ = ["FlightController", "Severity", "SENSOR_BITS"]
 
 EKF_FAILSAFE_TIME = 2.0  # s of lost position in a position mode before the heli lands
+_TECS_MODES = frozenset({10, 11, 12, 15})  # plane modes whose height loop SID_AXIS 23 moves
 
 
 class Severity:
@@ -122,6 +127,7 @@ class FlightController:
         self._no_position = 0.0
         self._was_landed = True
         self._load = 0.0
+        self.sysid = SystemId(self)
         self.output = ActuatorCommand(tuple(self.pilot.outputs), self.channel_names, False)
 
     # ------------------------------------------------------------------ loop
@@ -137,10 +143,18 @@ class FlightController:
             self._set_home_here("home set at first position fix")
         self._update_landed(dt)
         self._failsafes(dt)
+        injection = None
+        if self.vehicle_type == "plane" and self.sysid.active:
+            # The plane's excitation rides on whatever mode flies: set before, add after.
+            injection = self.sysid.update()
+            self.pilot.height_offset = injection.value if (
+                injection is not None and injection.level == "altitude") else 0.0
         if self.armed:
             self.mode.run(dt)
         else:
             self._run_disarmed(dt)
+        if injection is not None and injection.level == "mixer":
+            self._add_to_output(injection)
         if self._deferred is not None:
             number, reason = self._deferred
             self._deferred = None
@@ -150,6 +164,12 @@ class FlightController:
             used = (_time.perf_counter() - start) / dt
             self._load += 0.05 * (used - self._load)
         return self.output
+
+    def _add_to_output(self, injection) -> None:
+        index = {"aileron": 0, "elevator": 1, "rudder": 3}[injection.channel]
+        out = list(self.pilot.outputs)
+        out[index] = min(1.0, max(-1.0, out[index] + injection.value))
+        self.pilot.outputs = tuple(out)
 
     def _run_disarmed(self, dt: float) -> None:
         if self.vehicle_type == "heli":
@@ -297,10 +317,13 @@ class FlightController:
             old.exit()
         self.mode = new
         self.log(Severity.INFO, f"mode {old.name} -> {new.name} ({reason})")
+        if old is not new:
+            self.sysid.mode_changed(new.mode_number)
         return CommandOutcome(Outcome.ACCEPTED)
 
     def _disarm(self, why: str) -> None:
         self.armed = False
+        self.sysid.abort("disarmed", fade=False)
         self.pilot.reset()
         self.log(Severity.INFO, f"Disarmed ({why})")
 
@@ -534,3 +557,39 @@ class FlightController:
         if problem:
             return CommandOutcome(Outcome.DENIED, problem)
         return CommandOutcome(Outcome.ACCEPTED)
+
+    def aux_function(self, function: int, position: int) -> CommandOutcome:
+        """ArduPilot aux function ``function`` to switch ``position`` (0 low, 1 middle, 2 high).
+
+        Only 184 (SystemID) is implemented: high starts the ``SID_*`` excitation
+        (helicopter: by entering SYSTEMID; plane: in the current mode, which must be
+        flying and not taking off), low stops it with a fade-out, middle does nothing.
+        """
+        if int(function) != AUX_SYSTEMID:
+            return CommandOutcome(Outcome.UNSUPPORTED, f"aux function {function} not supported "
+                                                       f"(only {AUX_SYSTEMID} SystemID)")
+        if position == 0:
+            if not self.sysid.active:
+                return CommandOutcome(Outcome.ACCEPTED, "SystemID not running")
+            self.sysid.abort("stopped by aux switch", fade=True)
+            return CommandOutcome(Outcome.ACCEPTED)
+        if position == 1:
+            return CommandOutcome(Outcome.ACCEPTED)
+        if self.sysid.active:
+            return CommandOutcome(Outcome.ACCEPTED, "SystemID already running")
+        if self.vehicle_type == "heli":
+            return self._switch_mode(25, "aux SystemID")
+        if not self.armed:
+            return CommandOutcome(Outcome.TEMPORARILY_REJECTED, "SystemID: must be armed")
+        if self.landed or getattr(self.mode, "taking_off", False):
+            return CommandOutcome(Outcome.TEMPORARILY_REJECTED, "SystemID: must be flying (not landed "
+                                                                "or taking off)")
+        problem = self.sysid.check()
+        if problem is None and int(self.params.get("SID_AXIS")) == 23 \
+                and self.mode.mode_number not in _TECS_MODES:
+            names = ", ".join(self.registry.modes[n].name for n in sorted(_TECS_MODES))
+            problem = f"SID_AXIS 23 (altitude reference) needs a mode that flies TECS: {names}"
+        if problem:
+            self.log(Severity.WARNING, f"SystemID refused: {problem}")
+            return CommandOutcome(Outcome.DENIED, f"SystemID: {problem}")
+        return self.sysid.start()

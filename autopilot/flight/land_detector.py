@@ -6,8 +6,11 @@ climbing, sinking nor drifting faster than 1 m/s (the ground is holding it up); 
 has risen ``LIFTOFF_HEIGHT`` above where it landed.
 
 Plane: flying above 60 % of ``AIRSPEED_MIN`` (or the same groundspeed without
-an airspeed sensor); landed after ``LAND_DETECT_TIME`` slower than 3 m/s and
-not descending.
+an airspeed sensor); landed after ``LAND_DETECT_TIME`` with the ground speed
+below 3 m/s, the airspeed below that 60 % and not descending. Both speeds are
+checked, as ArduPlane's ``is_flying``: a plane standing in a wind reads the wind
+as airspeed, and a plane flying into a strong headwind can be slow over the
+ground.
 """
 
 from __future__ import annotations
@@ -83,7 +86,8 @@ class PlaneLandDetector:
                 self.landed = False
                 self._timer = 0.0
             return self.landed
-        if speed < 3.0 and abs(nav.velocity_ned[2]) < PLANE_STILL_VERTICAL:
+        slow_air = speed < 0.6 * airspeed_min
+        if slow_air and nav.groundspeed < 3.0 and abs(nav.velocity_ned[2]) < PLANE_STILL_VERTICAL:
             self._timer += dt
             if self._timer >= LAND_DETECT_TIME:
                 self.landed = True

@@ -27,7 +27,9 @@ def flight_param_groups(vehicle_type: str) -> list[tuple[ParamSpec, ...]]:
     from autopilot.flight.battery import BATTERY_PARAMS
     from autopilot.flight.estimator import ESTIMATOR_PARAMS
 
-    common = (ESTIMATOR_PARAMS, BATTERY_PARAMS, ARMING_PARAMS)
+    from autopilot.flight.excitation import sid_params
+
+    common = (ESTIMATOR_PARAMS, BATTERY_PARAMS, ARMING_PARAMS, sid_params(vehicle_type))
     if vehicle_type == "heli":
         from autopilot.flight.control.heli_attitude import HELI_ATTITUDE_PARAMS
         from autopilot.flight.control.heli_position import HELI_POSITION_PARAMS

@@ -23,6 +23,8 @@ from autopilot.mavlink.command_server import CommandServer
 from autopilot.mavlink.ftp_server import FtpNakServer
 from autopilot.mavlink.heartbeat import GcsTracker, HeartbeatServer
 from autopilot.mavlink.link import Link, LinkStats, open_link
+from autopilot.mavlink.log_server import DEFAULT_RATE as LOG_DATA_RATE
+from autopilot.mavlink.log_server import LogServer
 from autopilot.mavlink.mission_server import DEFAULT_FRAMES, DEFAULT_MISSION_COMMANDS, MissionServer
 from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.statustext import StatusTextQueue
@@ -74,6 +76,14 @@ class MavlinkEndpoint:
         Called after a reboot request was accepted and the MAVLink state reset.
     extra_capabilities : int
         MAV_PROTOCOL_CAPABILITY bits added to :data:`CAPABILITIES`.
+    log_store : LogStore, optional
+        On-board logs to serve with the log protocol (:mod:`.log_server`) and
+        whose CRC-32 MAVLink FTP's CalcFileCRC32 reports; without it log requests
+        are answered as by a vehicle with no logs.
+    log_flush, log_busy : callable, optional
+        Flush the log being written; whether one is being written.
+    log_rate : float
+        LOG_DATA messages per second of the clock.
 
     Raises
     ------
@@ -92,7 +102,9 @@ class MavlinkEndpoint:
                  mission_item_timeout: float = 1.0, mission_retries: int = 5,
                  param_rate: float = 1000.0, param_burst: int = 50,
                  on_reboot: Callable[[], None] | None = None,
-                 extra_capabilities: int = 0):
+                 extra_capabilities: int = 0,
+                 log_store=None, log_flush: Callable[[], None] | None = None,
+                 log_busy: Callable[[], bool] | None = None, log_rate: float = LOG_DATA_RATE):
         if not 1 <= int(sysid) <= 255:
             raise ValueError(f"MAVLink system id must be 1..255, got {sysid}")
         self.sysid = int(sysid)
@@ -129,7 +141,9 @@ class MavlinkEndpoint:
                                             mission_item_timeout, mission_retries)
         self.command_server = CommandServer(flight, self.telemetry, send, now, self.statustext,
                                             self.status, on_reboot=self._reboot)
-        self.ftp_server = FtpNakServer(send)
+        self.log_server = LogServer(log_store, send, now, self.statustext, flush=log_flush,
+                                    busy=log_busy, rate=log_rate)
+        self.ftp_server = FtpNakServer(send, crc32=self._log_crc32)
         self._handlers: dict[str, Listener] = {
             "HEARTBEAT": self.gcs.handle_heartbeat,
             "PARAM_REQUEST_LIST": self.param_server.handle_param_request_list,
@@ -151,6 +165,10 @@ class MavlinkEndpoint:
             "SET_POSITION_TARGET_GLOBAL_INT": self.command_server.handle_set_position_target_global_int,
             "REQUEST_DATA_STREAM": self.telemetry.handle_request_data_stream,
             "FILE_TRANSFER_PROTOCOL": self.ftp_server.handle_file_transfer_protocol,
+            "LOG_REQUEST_LIST": self.log_server.handle_log_request_list,
+            "LOG_REQUEST_DATA": self.log_server.handle_log_request_data,
+            "LOG_REQUEST_END": self.log_server.handle_log_request_end,
+            "LOG_ERASE": self.log_server.handle_log_erase,
         }
 
     # -- the runner's calls -----------------------------------------------------
@@ -172,6 +190,7 @@ class MavlinkEndpoint:
         self._guard("parameter stream", self.param_server.update)
         self._guard("heartbeat", lambda: self.heartbeat.update(self.status))
         self._guard("telemetry", self.telemetry.update)
+        self._guard("log download", self.log_server.update)
         self.statustexts.flush()
 
     def statustext(self, severity: int, text: str) -> None:
@@ -263,7 +282,21 @@ class MavlinkEndpoint:
             self.handler_errors += 1
             _log.error("error handling %s: %r", what, exc)
 
+    def _log_crc32(self, path: str, length: int) -> int | None:
+        """CRC-32 of an on-board log named by ``path`` (first ``length`` bytes; 0: all)."""
+        import re
+
+        m = re.fullmatch(r"(?:@LOGS|/?APM/LOGS|logs)/(\d{8})\.BIN", path.strip())
+        if m is None:
+            return None
+        store = self.log_server.store
+        if store is None or store.info(int(m.group(1))) is None:
+            return None
+        self.log_server._flush()
+        return store.crc32(int(m.group(1)), length or None)
+
     def _reboot(self) -> None:
+        self.log_server.reset()
         self.telemetry.reset()
         self.param_server.reset()
         self.mission_server.reset()

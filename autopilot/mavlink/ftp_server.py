@@ -7,6 +7,12 @@ timeout. The reply follows the FTP payload header (mavlink.io/en/services/ftp):
 ``req_opcode`` = the request's opcode, ``size`` 1 and the error code in data[0].
 ResetSessions is ACKed (there is nothing to reset, so it succeeds), which is what
 pymavlink's MAVFTP sends first. AUTOPILOT_VERSION does not advertise FTP.
+
+One read-only service is offered: CalcFileCRC32 on an on-board log
+(``@LOGS/00000001.BIN``, also ``/APM/LOGS/...`` or ``logs/...``) answers ACK with the
+CRC-32 (IEEE, as zlib) in data[0:4], little-endian. A non-zero header ``offset``
+asks for the CRC of the first ``offset`` bytes only (a skyloop extension, so a log
+that is still growing can be checked against a download of its first bytes).
 """
 
 from __future__ import annotations
@@ -76,10 +82,10 @@ def parse_header(payload) -> tuple[int, int, int]:
     return seq, session, opcode
 
 
-def build_reply(request: Message, opcode: int, error: int | None) -> Message:
-    """FILE_TRANSFER_PROTOCOL answering ``request`` with ACK (error None) or NAK(error)."""
+def build_reply(request: Message, opcode: int, error: int | None, data: bytes = b"") -> Message:
+    """FILE_TRANSFER_PROTOCOL answering ``request`` with ACK (error None, ``data``) or NAK(error)."""
     seq, session, req_opcode = parse_header(request.payload)
-    data = b"" if error is None else bytes([error])
+    data = data if error is None else bytes([error])
     header = _HEADER.pack((seq + 1) & 0xFFFF, session, opcode, len(data), req_opcode, 0, 0, 0)
     payload = list(header + data) + [0] * (_PAYLOAD_LEN - _HEADER.size - len(data))
     return mavlink.MAVLink_file_transfer_protocol_message(
@@ -87,10 +93,19 @@ def build_reply(request: Message, opcode: int, error: int | None) -> Message:
 
 
 class FtpNakServer:
-    """Answers FILE_TRANSFER_PROTOCOL requests: ACK ResetSessions, NAK everything else."""
+    """Answers FILE_TRANSFER_PROTOCOL requests: ACK ResetSessions, NAK everything else.
 
-    def __init__(self, send: Sender):
+    Parameters
+    ----------
+    send : callable(message)
+    crc32 : callable(path, length) -> int or None, optional
+        CRC-32 of the file at ``path`` (first ``length`` bytes, 0 = all), None when
+        there is no such file; enables CalcFileCRC32.
+    """
+
+    def __init__(self, send: Sender, crc32=None):
         self._send = send
+        self._crc32 = crc32
 
     def handle_file_transfer_protocol(self, msg: Message) -> None:
         if len(msg.payload) < _HEADER.size:
@@ -101,5 +116,13 @@ class FtpNakServer:
         if opcode == FtpOpcode.RESET_SESSIONS:
             self._send(build_reply(msg, FtpOpcode.ACK, None))
             return
+        if opcode == FtpOpcode.CALC_FILE_CRC32 and self._crc32 is not None:
+            payload = bytes(msg.payload)
+            _, _, _, size, _, _, _, offset = _HEADER.unpack(payload[:_HEADER.size])
+            path = payload[_HEADER.size:_HEADER.size + size].split(b"\0")[0].decode("utf-8", "replace")
+            crc = self._crc32(path, offset)
+            if crc is not None:
+                self._send(build_reply(msg, FtpOpcode.ACK, None, struct.pack("<I", crc & 0xFFFFFFFF)))
+                return
         error = _ERRORS.get(opcode, FtpError.UNKNOWN_COMMAND)
         self._send(build_reply(msg, FtpOpcode.NAK, int(error)))

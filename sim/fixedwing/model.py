@@ -16,8 +16,9 @@ plane at ``ground_altitude``. Each point pushes back along the ground normal
 with ``k·depth + c·depth_rate`` (never pulling), and its wheel resists motion
 with rolling friction along and side friction across its rolling direction,
 Coulomb friction blended to viscous below ``friction_speed`` so the model is
-smooth at rest. The nose wheel steers with the rudder. Outside the contact
-band the ground model costs one comparison.
+smooth at rest. The nose wheel steers with the rudder, turning the nose the
+same way as the rudder's aerodynamic yaw moment. Outside the contact band the
+ground model costs one comparison.
 """
 
 from __future__ import annotations
@@ -118,7 +119,11 @@ def _ground_contact(x, p, force, moment, delta_r):
     r22 = qw * qw - qx * qx - qy * qy + qz * qz
     k, c = p[_pi.I_GEAR_K], p[_pi.I_GEAR_C]
     mu_roll, mu_side, v_eps = p[_pi.I_MU_ROLL], p[_pi.I_MU_SIDE], p[_pi.I_V_FRICTION]
-    steer = p[_pi.I_NOSE_STEER] * delta_r
+    # The pedals turn the nose wheel the way the rudder yaws the aircraft. Positive δr
+    # yaws the nose left (C_nδr < 0), so the wheel turns left: a negative angle about
+    # body z. (Taking +δr as +angle had the wheel fight the rudder, and on the ground
+    # roll, where the wheel dominates, turned every heading correction into a veer.)
+    steer = -p[_pi.I_NOSE_STEER] * delta_r
     u, v, w, pr, qr, rr = x[U], x[V], x[W], x[P], x[Q], x[R]
     for i in range(3):
         if i == 0:

@@ -83,7 +83,9 @@ class FixedWingParams:
         Speed (m/s) below which Coulomb friction is blended to viscous, so the
         equations stay smooth at rest.
     nose_steer : float
-        Nose-wheel steering angle per rudder deflection (rad/rad).
+        Nose-wheel steering angle per rudder deflection (rad/rad). Positive:
+        the wheel turns the nose the same way as the rudder yaws it in the air
+        (a positive, nose-left ``δr`` turns the wheel left).
     """
 
     # Mass and geometry

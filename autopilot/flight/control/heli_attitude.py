@@ -112,7 +112,8 @@ class HeliAttitudeControl:
 
     def update(self, nav: NavState, roll: float, pitch: float, dt: float,
                yaw: float | None = None, yaw_rate: float = 0.0,
-               relax: bool = False) -> tuple[float, float, float]:
+               relax: bool = False,
+               rate_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[float, float, float]:
         """Sticks ``(lateral, longitudinal, pedal)`` that fly the demanded attitude.
 
         Parameters
@@ -125,6 +126,9 @@ class HeliAttitudeControl:
             Feed-forward (or, without ``yaw``, the demanded) heading rate (rad/s).
         relax : bool
             On the ground: hold the integrators at zero.
+        rate_offset : (p, q, r)
+            Added to the body-rate targets after the angle loop (rad/s): the
+            rate-level system-identification input, as ArduPilot's ``rate_bf_*_sysid``.
         """
         p = self._p.value
         rmax = math.radians(p.rate_r_max)
@@ -142,6 +146,7 @@ class HeliAttitudeControl:
         p_t = roll_dot - sp * yaw_dot
         q_t = cr * pitch_dot + sr * cp * yaw_dot
         r_t = -sr * pitch_dot + cr * cp * yaw_dot
+        p_t, q_t, r_t = p_t + rate_offset[0], q_t + rate_offset[1], r_t + rate_offset[2]
         self.rate_targets = (p_t, q_t, r_t)
         trim = self._trim.value
         lim = trim.cyc_max

@@ -15,6 +15,7 @@ from autopilot.flight.control.heli_attitude import HeliAttitudeControl
 from autopilot.flight.control.heli_position import HeliPositionControl
 from autopilot.flight.control.wpnav import TrackFollower
 from autopilot.flight.estimator.base import NavState
+from autopilot.flight.vecmath import wrap_pi
 from autopilot.params import ParamStore
 
 __all__ = ["HeliPilot"]
@@ -40,6 +41,7 @@ class HeliPilot:
         self.yaw_target: float | None = None
         self.nav_roll = 0.0
         self.nav_pitch = 0.0
+        self.accel_target = (0.0, 0.0, 0.0)  # NED demand of the last position step (logged)
 
     def reset(self) -> None:
         """Forget integrators and the held heading (e.g. after landing)."""
@@ -66,17 +68,47 @@ class HeliPilot:
         self.outputs = (0.0, 0.0, trim.col_land_min, trim.yaw_trim)
 
     def fly_to(self, nav: NavState, dt: float, pos, vel_ff=(0.0, 0.0, 0.0), yaw: float | None = None,
-               climb_rate: float | None = None, on_ground: bool = False) -> None:
+               climb_rate: float | None = None, on_ground: bool = False, injection=None) -> None:
         """Hold or track ``pos`` (estimator NED) with velocity feed-forward ``vel_ff``.
 
         ``pos`` may be ``None`` to fly ``vel_ff`` only. ``on_ground`` relaxes the
         horizontal loop (taking off: the skids still hold the vehicle).
+        ``injection`` (:class:`autopilot.flight.sysid.Injection`) adds a system-
+        identification input at the angle, rate or mixer level.
         """
         out = self.position.update(nav, dt, pos, vel_ff, climb_rate=climb_rate, relax_xy=on_ground)
+        self.accel_target = out.accel_ned
+        roll, pitch = out.roll, out.pitch
+        yaw_rate, rates = 0.0, [0.0, 0.0, 0.0]
+        mixer = [0.0, 0.0, 0.0, 0.0]  # lateral, longitudinal, collective, pedal
+        if injection is not None:
+            value, channel = injection.value, injection.channel
+            if injection.level == "angle":
+                if channel == "roll":
+                    roll += value
+                elif channel == "pitch":
+                    pitch += value
+                else:
+                    # a heading-rate input moves the heading target with it, as
+                    # ArduPilot's input_euler_rate_yaw, so the heading loop does not undo it
+                    yaw_rate = value
+                    yaw = wrap_pi(self._yaw(nav, yaw) + value * dt)
+            elif injection.level == "rate":
+                rates[("roll", "pitch", "yaw").index(channel)] = value
+            elif injection.level == "mixer":
+                mixer[("roll", "pitch", "collective", "yaw").index(channel)] = value
         heading = self._yaw(nav, yaw)
-        self.nav_roll, self.nav_pitch = out.roll, out.pitch
-        lat, lon, ped = self.attitude.update(nav, out.roll, out.pitch, dt, yaw=heading, relax=on_ground)
-        self.outputs = (lat, lon, out.collective, ped)
+        self.nav_roll, self.nav_pitch = roll, pitch
+        lat, lon, ped = self.attitude.update(nav, roll, pitch, dt, yaw=heading, yaw_rate=yaw_rate,
+                                             relax=on_ground, rate_offset=tuple(rates))
+        col = out.collective
+        if injection is not None and injection.level == "mixer":
+            lim = self.attitude.trim.cyc_max
+            lat = min(lim, max(-lim, lat + mixer[0]))
+            lon = min(lim, max(-lim, lon + mixer[1]))
+            col = min(1.0, max(-1.0, col + mixer[2]))
+            ped = min(1.0, max(-1.0, ped + mixer[3]))
+        self.outputs = (lat, lon, col, ped)
 
     def fly_level(self, nav: NavState, dt: float, collective: float | None = None,
                   climb_rate: float | None = None, roll: float = 0.0, pitch: float = 0.0) -> None:

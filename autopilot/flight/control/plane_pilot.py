@@ -7,8 +7,13 @@ bank and pitch into surface deflections, which are normalised here for the
 :class:`~autopilot.hal.ActuatorCommand` (positive aileron rolls right, positive
 elevator pitches nose up, positive rudder yaws right).
 
+On the runway (below ``GROUND_STEER_ALT``) the rudder, which also turns the
+nose wheel, comes from the ground steering controller (:mod:`plane_steer`)
+instead of the yaw damper.
+
 Navigation parameters that belong to the plane's modes (``WP_*``, ``RTL_*``,
-``TKOFF_*``, ``LAND_*``) are declared here with the pilot that flies them.
+``TKOFF_*``, ``LAND_*``, ``LEVEL_ROLL_LIMIT``) are declared here with the pilot
+that flies them.
 """
 
 from __future__ import annotations
@@ -17,13 +22,17 @@ import math
 from dataclasses import dataclass
 
 from autopilot.flight.control.l1 import L1_PARAMS, L1Control, L1Output
-from autopilot.flight.control.plane_attitude import PLANE_ATTITUDE_PARAMS, PlaneAttitudeControl, SurfaceDemand
+from autopilot.flight.control.plane_attitude import (
+    PLANE_ATTITUDE_PARAMS, PlaneAttitudeControl, SurfaceDemand, speed_scaler,
+)
+from autopilot.flight.control.plane_steer import STEER_PARAMS, GroundSteer
 from autopilot.flight.control.tecs import TECS_PARAMS, Tecs, TecsOutput
 from autopilot.flight.estimator.base import NavState
 from autopilot.flight.paramsets import BoundParams
 from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
 
-__all__ = ["PlaneNavParams", "PLANE_NAV_PARAMS", "PLANE_PARAMS", "PlanePilot"]
+__all__ = ["PlaneNavParams", "PLANE_NAV_PARAMS", "PLANE_PARAMS", "PlanePilot", "TakeoffParams",
+           "PlaneLandParams"]
 
 
 @dataclass(frozen=True)
@@ -44,12 +53,15 @@ class PlaneRtlParams:
 
 @dataclass(frozen=True)
 class TakeoffParams:
-    """``TKOFF_*``: take-off climb."""
+    """``TKOFF_*``: ground roll, rotation and climb-out."""
 
     alt: float
     thr_max: float
     pitch_deg: float
     rotate_spd: float
+    lvl_alt: float
+    tdrag_elev: float
+    tdrag_spd1: float
 
 
 @dataclass(frozen=True)
@@ -57,7 +69,10 @@ class PlaneLandParams:
     """``LAND_*``: approach and flare."""
 
     flare_alt: float
+    flare_sec: float
     pitch_deg: float
+    sink: float
+    arspd: float
 
 
 @dataclass(frozen=True)
@@ -77,6 +92,7 @@ class PlaneNavParams:
     rtl: PlaneRtlParams
     takeoff: TakeoffParams
     land: PlaneLandParams
+    level_roll_limit: float
 
 
 PLANE_NAV_PARAMS = (
@@ -123,17 +139,38 @@ PLANE_NAV_PARAMS = (
                   description="Pitch during the take-off climb"),
         ParamSpec("ROTATE_SPD", 15.0, "m/s", (0.0, 50.0), increment=0.5,
                   description="Airspeed at which the ground roll rotates into the climb"),
+        ParamSpec("LVL_ALT", 10.0, "m", (0.0, 100.0), increment=1.0,
+                  description="Below this height the take-off bank is limited to LEVEL_ROLL_LIMIT"),
+        ParamSpec("TDRAG_ELEV", -10.0, "%", (-100.0, 100.0), increment=1.0,
+                  description="Elevator held on the ground roll below TKOFF_TDRAG_SPD1 "
+                              "(negative: nose wheel pressed down for steering; 0 = none)"),
+        ParamSpec("TDRAG_SPD1", 14.0, "m/s", (0.0, 50.0), increment=0.5,
+                  description="Airspeed at which the held elevator gives way to pitch control"),
     ),
     param_group(
         "LAND_",
         ParamSpec("FLARE_ALT", 3.0, "m", (0.5, 20.0), increment=0.5,
                   description="Height above home where the landing flare starts"),
-        ParamSpec("PITCH_DEG", 2.0, "deg", (-10.0, 15.0), increment=0.5,
-                  description="Pitch held in the flare"),
+        ParamSpec("FLARE_SEC", 2.0, "s", (0.0, 10.0), increment=0.1,
+                  description="Flare earlier when the ground is this many seconds away at the "
+                              "current sink rate (0 = height only)"),
+        ParamSpec("PITCH_DEG", 0.0, "deg", (-10.0, 15.0), increment=0.5,
+                  description="Lowest pitch in the flare"),
+        ParamSpec("SINK", 0.3, "m/s", (0.05, 2.0), increment=0.05,
+                  description="Sink rate the flare settles to at touch-down"),
+        ParamSpec("ARSPD", 20.0, "m/s", (5.0, 100.0), increment=0.5,
+                  description="Airspeed on the final approach"),
+    ),
+    (
+        ParamSpec("LEVEL_ROLL_LIMIT", 5.0, "deg", (0.0, 45.0), increment=1.0,
+                  description="Bank limit close to the ground: take-off, flare and roll-out"),
+        ParamSpec("TECS_LAND_SPDWGT", 0.0, "", (0.0, 2.0), increment=0.1,
+                  description="TECS_SPDWEIGHT on the landing approach (0: pitch holds the glide "
+                              "slope, throttle the speed)"),
     ),
 )
 
-PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *PLANE_NAV_PARAMS)
+PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *STEER_PARAMS, *PLANE_NAV_PARAMS)
 
 
 class PlanePilot:
@@ -157,7 +194,10 @@ class PlanePilot:
         self.takeoff_params = BoundParams(params, TakeoffParams, "TKOFF_")
         self.land_params = BoundParams(params, PlaneLandParams, "LAND_")
         self.servo = BoundParams(params, ServoParams, "SERVO_")
+        self.steer = GroundSteer(params)
         self.airspeed_target: float | None = None
+        # System identification (axis 23): metres added to every TECS height demand of fly().
+        self.height_offset = 0.0
         self.attitude.reset(self.trim_surfaces(), airspeed=self.cruise_speed)
         self.outputs = (0.0, self.elevator_trim(), 0.0, 0.0)
         self.nav_roll = 0.0
@@ -204,6 +244,12 @@ class PlanePilot:
         """Next automatic step starts TECS and the attitude loops from the vehicle's state."""
         self._engaged = False
         self.l1.reset()
+        self.steer.reset()
+
+    @property
+    def level_roll_limit(self) -> float:
+        """``LEVEL_ROLL_LIMIT`` (rad): the bank allowed close to the ground."""
+        return math.radians(self.params.get("LEVEL_ROLL_LIMIT"))
 
     def _engage(self, nav: NavState) -> None:
         if not self._engaged:
@@ -226,33 +272,64 @@ class PlanePilot:
         self.outputs = (a, e, 0.0, r)
 
     def fly_attitude(self, nav: NavState, dt: float, bank: float, pitch: float, throttle: float,
-                     rudder: float = 0.0) -> None:
+                     rudder: float | None = None, elevator: float | None = None) -> None:
         """Fly a bank and pitch with a given throttle (FBWA, take-off, flare).
 
-        ``rudder`` (normalised, positive right) is added to the yaw damper's output,
-        for steering on the ground.
+        ``rudder`` (normalised, positive right), when given, replaces the yaw
+        damper's output (steering on the ground). ``elevator`` (normalised,
+        positive nose up), when given, is held instead of flying ``pitch``: the
+        pitch loop restarts from it, so the hand-over is bumpless.
         """
         self._engaged = False
         self.nav_roll, self.nav_pitch = bank, pitch
+        surf = self.attitude.update(nav, bank, pitch, dt)
+        self._set(surf, throttle)
+        a, e, t, r = self.outputs
+        if elevator is not None:
+            e = min(1.0, max(-1.0, elevator))
+            self.attitude.pitch_rate.reset()
+            scale = speed_scaler(nav.airspeed, self.attitude.cruise_speed)
+            self.attitude.pitch_rate.integrator = e * self.servo.value.elev_throw / scale
+        if rudder is not None:
+            r = min(1.0, max(-1.0, rudder))
+        self.outputs = (a, e, t, r)
+
+    def fly_climb(self, nav: NavState, dt: float, bank: float, height: float, min_pitch: float,
+                  throttle: float, rudder: float | None = None) -> None:
+        """Take-off climb: fixed ``throttle``, TECS pitch for ``height`` but never below ``min_pitch``.
+
+        As ArduPlane's take-off: the surplus energy of full throttle goes into
+        climb (pitch), and the speed is kept from bleeding off by TECS.
+        """
+        self._engage(nav)
+        energy = self.tecs.update(nav, height, self.cruise_speed, dt)
+        self.last_tecs = energy
+        pitch = max(energy.pitch, min_pitch)
+        self.nav_roll, self.nav_pitch = bank, pitch
         self._set(self.attitude.update(nav, bank, pitch, dt), throttle)
-        if rudder:
-            a, e, t, r = self.outputs
-            self.outputs = (a, e, t, min(1.0, max(-1.0, r + rudder)))
+        if rudder is not None:
+            a, e, t, _ = self.outputs
+            self.outputs = (a, e, t, min(1.0, max(-1.0, rudder)))
 
     def fly(self, nav: NavState, dt: float, bank: float, height: float,
-            airspeed: float | None = None, max_climb_rate: float | None = None) -> None:
-        """Bank from guidance, pitch and throttle from TECS for ``height`` (m above the origin)."""
+            airspeed: float | None = None, max_climb_rate: float | None = None,
+            spdweight: float | None = None) -> None:
+        """Bank from guidance, pitch and throttle from TECS for ``height`` (m above the origin).
+
+        ``spdweight`` overrides ``TECS_SPDWEIGHT`` for this step (landing approach).
+        """
         self._engage(nav)
-        energy = self.tecs.update(nav, height, airspeed or self.cruise_speed, dt,
-                                  max_climb_rate=max_climb_rate)
+        energy = self.tecs.update(nav, height + self.height_offset, airspeed or self.cruise_speed, dt,
+                                  max_climb_rate=max_climb_rate, spdweight=spdweight)
         self.last_tecs = energy
         self.nav_roll, self.nav_pitch = bank, energy.pitch
         self._set(self.attitude.update(nav, bank, energy.pitch, dt), energy.throttle)
 
-    def fly_track(self, nav: NavState, dt: float, prev_wp, next_wp, height: float) -> L1Output:
+    def fly_track(self, nav: NavState, dt: float, prev_wp, next_wp, height: float,
+                  airspeed: float | None = None, spdweight: float | None = None) -> L1Output:
         out = self.l1.update_waypoint(nav, prev_wp, next_wp, dt)
         self.last_l1 = out
-        self.fly(nav, dt, out.bank, height)
+        self.fly(nav, dt, out.bank, height, airspeed=airspeed, spdweight=spdweight)
         return out
 
     def fly_loiter(self, nav: NavState, dt: float, center, radius: float, height: float) -> L1Output:
@@ -280,14 +357,26 @@ class PlanePilot:
         return result if result.ok else CommandOutcome(Outcome.DENIED, result.reason)
 
     def land(self, fc):
-        """GCS land: continue the mission at its landing item (as DO_LAND_START)."""
+        """GCS land, as ArduPlane: fly the mission's landing sequence.
+
+        The sequence starts at its ``DO_LAND_START`` marker, else at the first
+        ``NAV_LAND``; the approach leg begins where the plane is. Without one the
+        command is refused: a plane cannot land without an approach.
+        """
         from autopilot.flight.mission import commands as cmd
         from autopilot.interface import CommandOutcome, Outcome
 
-        seq = next((i for i, item in enumerate(fc.executor.items) if i > 0 and item.command == cmd.NAV_LAND),
-                   None)
+        items = fc.executor.items
+        seq = next((i for i, item in enumerate(items) if i > 0 and item.command == cmd.DO_LAND_START), None)
         if seq is None:
-            return CommandOutcome(Outcome.DENIED, "no landing in the mission: a plane needs an approach")
+            seq = next((i for i, item in enumerate(items) if i > 0 and item.command == cmd.NAV_LAND), None)
+        if seq is None:
+            return CommandOutcome(Outcome.DENIED, "no landing sequence in the mission (DO_LAND_START or "
+                                                  "NAV_LAND): a plane needs an approach to land")
+        if fc.landed:
+            return CommandOutcome(Outcome.DENIED, "already on the ground")
+        if fc.mode.mode_number == fc.registry.auto:
+            fc.mode.approach_from_here()
         return fc.mission_start(seq)
 
     def throttle_fraction(self) -> float:

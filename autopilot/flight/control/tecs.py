@@ -245,7 +245,7 @@ class Tecs:
         self._hgt_ref += self._hgt_rate_ref * dt
 
     def update(self, nav: NavState, hgt_dem: float, airspeed_dem: float, dt: float,
-               max_climb_rate: float | None = None) -> TecsOutput:
+               max_climb_rate: float | None = None, spdweight: float | None = None) -> TecsOutput:
         """One step: pitch and throttle demands.
 
         Parameters
@@ -259,8 +259,12 @@ class Tecs:
             Step (s).
         max_climb_rate : float, optional
             A lower climb-rate limit for this call (e.g. a gentle mission climb).
+        spdweight : float, optional
+            ``TECS_SPDWEIGHT`` for this call (a landing approach flies height
+            with pitch: ArduPlane's ``TECS_LAND_SPDWGT``).
         """
-        return self._step(nav, hgt_dem, airspeed_dem, dt, max_climb_rate, follow_height=False)
+        return self._step(nav, hgt_dem, airspeed_dem, dt, max_climb_rate, follow_height=False,
+                          spdweight=spdweight)
 
     def update_autothrottle(self, nav: NavState, airspeed_dem: float, dt: float) -> TecsOutput:
         """Throttle holding ``airspeed_dem`` while something else flies the pitch.
@@ -273,7 +277,8 @@ class Tecs:
         return self._step(nav, -nav.position_ned[2], airspeed_dem, dt, None, follow_height=True)
 
     def _step(self, nav: NavState, hgt_dem: float, airspeed_dem: float, dt: float,
-              max_climb_rate: float | None, follow_height: bool) -> TecsOutput:
+              max_climb_rate: float | None, follow_height: bool,
+              spdweight: float | None = None) -> TecsOutput:
         if not self._initialised:
             self._initialise(nav)
         p = self._p.value
@@ -340,7 +345,8 @@ class Tecs:
         self._throttle = throttle
 
         # Pitch: energy balance.
-        ske_w = 2.0 if self._underspeed else clamp(p.spdweight, 0.0, 2.0)
+        weight = p.spdweight if spdweight is None else spdweight
+        ske_w = 2.0 if self._underspeed else clamp(weight, 0.0, 2.0)
         spe_w = 2.0 - ske_w
         seb_dem = spe_dem * spe_w - ske_dem * ske_w
         seb_rate_dem = spe_rate_dem * spe_w - ske_rate_dem * ske_w

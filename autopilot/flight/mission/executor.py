@@ -155,6 +155,9 @@ class MissionExecutor:
                 else:
                     seq += 1
                 continue
+            if item.command == cmd.DO_LAND_START:  # a marker only: nothing to do
+                seq += 1
+                continue
             if item.command == cmd.DO_CHANGE_SPEED:
                 if item.param2 > 0.0:
                     self._change_speed(item.param2)

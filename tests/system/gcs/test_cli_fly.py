@@ -85,11 +85,6 @@ def test_refused_missions_exit_nonzero_with_the_vehicles_reason(autopilot, gcs_p
     assert len(ap.monitor.download_mission(1)) == 1 + len(heli_mission(home))
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "flight code (autopilot/flight/modes/heli/auto.py): for a NAV_TAKEOFF already reached, "
-    "_start_nav leaves the action None so verify would complete it, but Auto.run() replaces "
-    "None with Hold before executor.update() verifies, and Hold never completes: AUTO stays "
-    "on item 1. QGC puts a take-off item first in every copter mission."))
 @pytest.mark.timeout(60)
 def test_heli_mission_starting_with_a_takeoff_item_advances(autopilot, ground_station, gcs_port):
     ap = autopilot("heli", links=[f"udpout:127.0.0.1:{gcs_port}"])

@@ -7,9 +7,10 @@ from autopilot.flight.modes.heli.land import Land
 from autopilot.flight.modes.heli.loiter import Loiter
 from autopilot.flight.modes.heli.rtl import Rtl
 from autopilot.flight.modes.heli.stabilize import Stabilize
+from autopilot.flight.modes.heli.systemid import SystemId
 
-__all__ = ["Stabilize", "AltHold", "Auto", "Guided", "Loiter", "Rtl", "Land", "HELI_MODES", "HELI_RESERVED"]
+__all__ = ["Stabilize", "AltHold", "Auto", "Guided", "Loiter", "Rtl", "Land", "SystemId", "HELI_MODES", "HELI_RESERVED"]
 
-HELI_MODES = (Stabilize, AltHold, Auto, Guided, Loiter, Rtl, Land)
+HELI_MODES = (Stabilize, AltHold, Auto, Guided, Loiter, Rtl, Land, SystemId)
 # Numbers kept for modes of later issues: set_mode refuses them with this reason.
-HELI_RESERVED = {23: "FOLLOW", 25: "SYSTEMID"}
+HELI_RESERVED = {23: "FOLLOW"}

@@ -45,9 +45,11 @@ class Auto(Mode):
         if c == cmd.NAV_TAKEOFF:
             alt = fc.item_altitude_rel(item)
             if not fc.landed and fc.height_above_home() >= alt - 1.0:
-                self._action = None  # already there: verify completes it at once
-                return True
-            self._action = Takeoff(fc, alt)
+                # Already there (e.g. a GUIDED take-off first, as MAVSDK and QGC do):
+                # hold here for no time, so the item completes on this tick.
+                self._action = Hold(fc, duration=0.0)
+            else:
+                self._action = Takeoff(fc, alt)
         elif c == cmd.NAV_WAYPOINT:
             self._action = Waypoint(fc, target, radius=item.param2)
             self._hold_time = max(0.0, item.param1)

@@ -77,9 +77,18 @@ class Auto(Mode):
                 self._action = self._rtl_loiter
                 self._action.start()
                 return False
-            self._prev = getattr(action, "destination", None)
+            if isinstance(action, Takeoff):
+                # The next leg starts where the climb ended, as ArduPlane's prev_WP.
+                p = self.fc.nav.position_ned
+                self._prev = (p[0], p[1], action.destination[2])
+            else:
+                self._prev = getattr(action, "destination", None)
             return True
         return False
+
+    def approach_from_here(self) -> None:
+        """The next NAV item starts its leg at the current position (a GCS-ordered landing)."""
+        self._prev = None
 
     def _complete(self) -> None:
         fc = self.fc

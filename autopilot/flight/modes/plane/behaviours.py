@@ -2,6 +2,14 @@
 
 Each has ``start()``, ``run(dt)`` and ``done``. Heights are metres above the
 estimator origin (what TECS flies); positions are estimator NED.
+
+The take-off and the landing follow ArduPlane: a ground roll at take-off
+throttle steering for the runway line, rotation at ``TKOFF_ROTATE_SPD``, a
+wings-level climb at no less than the take-off pitch; an approach on the glide
+slope from the previous waypoint to the land point, a flare at
+``LAND_FLARE_ALT`` (or ``LAND_FLARE_SEC`` before touch-down) holding a sink
+rate that decays to ``LAND_SINK`` with the throttle shut, and a roll-out
+steering along the landing line until the land detector disarms.
 """
 
 from __future__ import annotations
@@ -10,15 +18,19 @@ import math
 from typing import TYPE_CHECKING
 
 from autopilot.flight.control.l1 import waypoint_reached
-from autopilot.flight.vecmath import wrap_pi
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from autopilot.flight.controller import FlightController
 
 __all__ = ["Track", "Loiter", "Takeoff", "Landing"]
 
-GROUND_ROLL_HEIGHT = 5.0  # m: below this the take-off keeps the wings level and steers by rudder
-STEER_GAIN = 2.0          # normalised rudder per rad of heading error on the ground roll
+RUNWAY_AHEAD = 1000.0     # m: length of the climb-out line along the runway heading
+ROLLOUT_HEIGHT = 0.5      # m above home under which a flaring plane counts as on its wheels
+ROLLOUT_CLIMB = 0.3       # m/s: ... and neither climbing nor sinking faster than this
+ROLLOUT_TIME = 0.3        # s those conditions must hold for the roll-out to start
+FLARE_PITCH_GAIN = 0.1    # rad of pitch per m/s of sink-rate error in the flare
+FLARE_PITCH_I = 0.1       # rad per m of accumulated sink error (trims the flare pitch)
+FLARE_PITCH_MAX = 12.0    # deg: the flare never pitches up further (tail and stall margin)
 
 
 def _height(point) -> float:
@@ -110,10 +122,20 @@ class Loiter:
 
 
 class Takeoff:
-    """Full take-off throttle, wings level on the initial heading, climb to ``altitude``.
+    """Take-off from the runway (or a climb-out if already flying) to ``altitude`` above home.
 
-    On the ground the pitch is held level until ``TKOFF_ROTATE_SPD``; then the
-    climb pitch ``TKOFF_PITCH_DEG`` (or ``min_pitch`` of a mission item, if larger).
+    Stages, as ArduPlane's:
+
+    * ground roll: ``TKOFF_THR_MAX``, wings level, the elevator held at
+      ``TKOFF_TDRAG_ELEV`` below ``TKOFF_TDRAG_SPD1`` (then pitch level), the
+      rudder and nose wheel steering for the line along the initial heading;
+    * rotation at ``TKOFF_ROTATE_SPD``: pitch to ``TKOFF_PITCH_DEG`` (or the
+      mission item's minimum pitch, if larger);
+    * climb: TECS pitch for the take-off height, never below that pitch, at
+      take-off throttle, tracking the runway line with the bank limited to
+      ``LEVEL_ROLL_LIMIT`` below ``TKOFF_LVL_ALT``.
+
+    Done at ``altitude``.
     """
 
     def __init__(self, fc: "FlightController", altitude: float, min_pitch_deg: float = 0.0):
@@ -122,49 +144,96 @@ class Takeoff:
         self.min_pitch = min_pitch_deg
         self.heading = fc.nav.yaw
         self.point = fc.nav.position_ned
+        self.rotated = False
+        self.ground_roll = False
 
     @property
     def destination(self):
-        p = self.point
-        return (p[0], p[1], self.fc.home_ned[2] - self.altitude)
+        p, h = self.point, self.heading
+        return (p[0] + RUNWAY_AHEAD * math.cos(h), p[1] + RUNWAY_AHEAD * math.sin(h),
+                self.fc.home_ned[2] - self.altitude)
 
     def start(self) -> None:
-        self.heading = self.fc.nav.yaw
-        self.point = self.fc.nav.position_ned
-        self.fc.takeoff_requested()
+        fc = self.fc
+        self.heading = fc.nav.yaw
+        self.point = fc.nav.position_ned
+        # Already flying fast enough (a climb-out ordered in the air): no ground roll.
+        self.ground_roll = fc.landed
+        self.rotated = not self.ground_roll
+        fc.pilot.steer.reset()
+        fc.takeoff_requested()
 
     def run(self, dt: float) -> None:
         fc = self.fc
-        tp = fc.pilot.takeoff_params.value
+        pilot = fc.pilot
+        tp = pilot.takeoff_params.value
         nav = fc.nav
         airspeed = nav.airspeed if math.isfinite(nav.airspeed) else nav.groundspeed
         height = fc.height_above_home()
-        low = height < GROUND_ROLL_HEIGHT
-        pitch = 0.0
-        if airspeed >= tp.rotate_spd or not low:
-            pitch = math.radians(max(tp.pitch_deg, self.min_pitch))
-        guidance = fc.pilot.l1.update_heading_hold(nav, self.heading)
-        fc.pilot.last_l1 = guidance
-        # On the runway and just after lift-off: wings level, heading held with the rudder
-        # (it steers the wheel too); higher up the L1 heading hold banks as usual.
-        bank = 0.0 if low else guidance.bank
-        rudder = STEER_GAIN * wrap_pi(self.heading - nav.yaw) if low else 0.0
-        fc.pilot.fly_attitude(nav, dt, bank, pitch, tp.thr_max, rudder=rudder)
+        pitch_min = math.radians(max(tp.pitch_deg, self.min_pitch))
+        rudder = None
+        if pilot.steer.active(height):
+            rudder = pilot.steer.update(nav, pilot.steer.line_heading(nav, self.point, self.heading), dt,
+                                        on_wheels=True)
+        if not self.rotated and airspeed >= tp.rotate_spd:
+            self.rotated = True
+            fc.log(6, f"Takeoff rotate at {airspeed:.1f} m/s")
+        if not self.rotated:
+            elevator = None
+            if tp.tdrag_elev != 0.0 and airspeed < tp.tdrag_spd1:
+                elevator = 0.01 * tp.tdrag_elev
+            pilot.last_l1 = pilot.l1.update_heading_hold(nav, self.heading)  # telemetry
+            pilot.fly_attitude(nav, dt, 0.0, 0.0, tp.thr_max, rudder=rudder, elevator=elevator)
+            return
+        # Climb-out along the runway line; the wings stay nearly level low down.
+        guidance = pilot.l1.update_waypoint(nav, self.point, self.destination[:2] + (0.0,), dt)
+        pilot.last_l1 = guidance
+        limit = pilot.level_roll_limit if height < tp.lvl_alt else math.pi
+        bank = max(-limit, min(limit, guidance.bank))
+        if (self.ground_roll and fc.landed) or height < pilot.steer.altitude:
+            # Rotating on the main wheels: fly the rotation pitch, TECS not yet engaged.
+            pilot.fly_attitude(nav, dt, bank, pitch_min, tp.thr_max, rudder=rudder)
+            return
+        target = fc.home_ned[2] - self.altitude
+        pilot.fly_climb(nav, dt, bank, -target, pitch_min, tp.thr_max, rudder=rudder)
 
     @property
     def done(self) -> bool:
-        return not self.fc.landed and self.fc.height_above_home() >= self.altitude - 2.0
+        return not self.fc.landed and self.fc.height_above_home() >= self.altitude - 1.0
 
 
 class Landing:
-    """Approach ``point`` from ``origin`` on a straight glide to the ground, flare, touch down."""
+    """Approach ``point`` from ``origin`` on the glide slope, flare, touch down and roll out.
+
+    * approach: L1 on the line from ``origin`` through ``point`` (extended
+      beyond it), TECS at ``LAND_ARSPD`` on a glide slope from the origin's
+      height down to the flare height at the flare distance before ``point``
+      (as ArduPlane, so the float of the flare ends near the land point), and
+      on below it, so a high plane keeps descending;
+    * flare below ``LAND_FLARE_ALT``, or when the ground is less than
+      ``LAND_FLARE_SEC`` away at the current sink rate: throttle shut, wings
+      within ``LEVEL_ROLL_LIMIT``, pitch holding a sink rate proportional to
+      the height (an exponential flare path that starts at the approach sink
+      rate) down to ``LAND_SINK``, never below ``LAND_PITCH_DEG``;
+    * roll-out once on the wheels: elevator at ``TKOFF_TDRAG_ELEV`` (nose
+      wheel down), the rudder steering along the landing line.
+
+    Done when the land detector says landed (AUTO then disarms).
+    """
 
     def __init__(self, fc: "FlightController", point, origin=None):
         self.fc = fc
         self.point = tuple(point)
         self.origin = None if origin is None else tuple(origin)
         self.flaring = False
+        self.rolling = False
         self.heading = 0.0
+        self.flare_height = math.nan
+        self.flare_sink = math.nan
+        self._pitch_trim = 0.0
+        self._wheels = 0.0
+        self.flare_distance = 0.0
+        self.aim_height = 0.0
 
     @property
     def destination(self):
@@ -175,32 +244,114 @@ class Landing:
         return True
 
     def start(self) -> None:
-        if self.origin is None:
-            self.origin = self.fc.nav.position_ned
+        fc = self.fc
+        p = fc.nav.position_ned
+        if self.origin is None or math.hypot(self.point[0] - self.origin[0],
+                                             self.point[1] - self.origin[1]) < 1.0:
+            self.origin = p
         self.heading = math.atan2(self.point[1] - self.origin[1], self.point[0] - self.origin[0])
         self.flaring = False
+        self.rolling = False
+        self._wheels = 0.0
+        self._plan_flare()
+        fc.pilot.steer.reset()
+
+    def _plan_flare(self) -> None:
+        """Where the glide slope meets the flare height: the flare's float before the land point."""
+        lp = self.fc.pilot.land_params.value
+        o, d = self.origin, self.point
+        length = math.hypot(d[0] - o[0], d[1] - o[1])
+        drop = -o[2] + self.fc.home_ned[2]
+        self.aim_height = lp.flare_alt
+        self.flare_distance = 0.0
+        if length < 1.0 or drop <= lp.flare_alt:
+            return
+        sink = lp.arspd * drop / length
+        if lp.flare_sec > 0.0:
+            self.aim_height = max(lp.flare_alt, min(2.0 * lp.flare_alt, sink * lp.flare_sec))
+        # The exponential flare from the aim height at the approach sink rate
+        # (time constant h/sink) is down to LAND_SINK after τ·ln(sink/LAND_SINK),
+        # about when the wheels touch (the sink lags the demand a little).
+        tau = self.aim_height / sink
+        duration = tau * math.log(max(sink / lp.sink, 1.0))
+        self.flare_distance = min(lp.arspd * duration, 0.5 * length)
+
+    def _height_demand(self) -> float:
+        """Glide-slope height (m above the origin frame) at the current position."""
+        o, d = self.origin, self.point
+        length = math.hypot(d[0] - o[0], d[1] - o[1])
+        home_h = -self.fc.home_ned[2]
+        if length < 1.0:
+            return home_h
+        nav = self.fc.nav
+        p = nav.position_ned
+        along = ((p[0] - o[0]) * (d[0] - o[0]) + (p[1] - o[1]) * (d[1] - o[1])) / length
+        # TECS follows a height demand through a first-order lag (TECS_HDEM_TCONST),
+        # which on a ramp trails it by rate × lag: ask for the slope's height that
+        # far ahead, so the plane flies on the slope rather than above it.
+        along += nav.groundspeed * self.fc.pilot.tecs.params.hdem_tconst
+        aim = length - self.flare_distance
+        aim_h = home_h + self.aim_height if self.flare_distance > 0.0 else home_h
+        frac = max(0.0, along / aim)
+        return -o[2] + frac * (aim_h - (-o[2]))
+
+    def _start_flare(self) -> bool:
+        lp = self.fc.pilot.land_params.value
+        height = self.fc.height_above_home()
+        sink = self.fc.nav.velocity_ned[2]
+        if height <= lp.flare_alt:
+            return True
+        # Sinking fast: start early enough to round out in LAND_FLARE_SEC.
+        return lp.flare_sec > 0.0 and sink > 0.0 and height <= 2.0 * lp.flare_alt \
+            and height <= sink * lp.flare_sec
 
     def run(self, dt: float) -> None:
         fc = self.fc
         nav = fc.nav
-        lp = fc.pilot.land_params.value
-        if fc.landed:
-            fc.pilot.fly_attitude(nav, dt, 0.0, 0.0, 0.0)
-            return
-        if not self.flaring and fc.height_above_home() <= lp.flare_alt:
+        pilot = fc.pilot
+        lp = pilot.land_params.value
+        height = fc.height_above_home()
+        if not self.flaring and self._start_flare():
             self.flaring = True
-        if self.flaring:
-            guidance = fc.pilot.l1.update_heading_hold(nav, self.heading)
-            fc.pilot.fly_attitude(nav, dt, 0.5 * guidance.bank, math.radians(lp.pitch_deg), 0.0)
+            self.flare_height = max(height, 0.1)
+            self.flare_sink = max(nav.velocity_ned[2], lp.sink)
+            self._pitch_trim = nav.pitch
+            fc.log(6, f"Flare at {height:.1f} m, sink {self.flare_sink:.1f} m/s, "
+                      f"airspeed {nav.airspeed:.1f} m/s")
+        ahead = (self.point[0] + RUNWAY_AHEAD * math.cos(self.heading),
+                 self.point[1] + RUNWAY_AHEAD * math.sin(self.heading), self.point[2])
+        if not self.flaring:
+            pilot.fly_track(nav, dt, self.origin, ahead, self._height_demand(), airspeed=lp.arspd,
+                            spdweight=fc.params.get("TECS_LAND_SPDWGT"))
             return
-        o, d = self.origin, self.point
-        length = math.hypot(d[0] - o[0], d[1] - o[1])
-        p = nav.position_ned
-        remaining = math.hypot(d[0] - p[0], d[1] - p[1])
-        frac = 0.0 if length < 1.0 else min(1.0, remaining / length)
-        home_h = -fc.home_ned[2]
-        target_h = home_h + frac * (-o[2] - home_h)
-        fc.pilot.fly_track(nav, dt, o, d, target_h)
+        rudder = None
+        if pilot.steer.active(height):
+            rudder = pilot.steer.update(nav, pilot.steer.line_heading(nav, self.point, self.heading), dt,
+                                        on_wheels=self.rolling)
+        guidance = pilot.l1.update_waypoint(nav, self.origin, ahead, dt)
+        pilot.last_l1 = guidance
+        limit = pilot.level_roll_limit
+        bank = max(-limit, min(limit, guidance.bank))
+        if not self.rolling:
+            on_wheels = height < ROLLOUT_HEIGHT and abs(nav.velocity_ned[2]) < ROLLOUT_CLIMB
+            self._wheels = self._wheels + dt if on_wheels else 0.0
+            if self._wheels >= ROLLOUT_TIME or fc.landed:
+                self.rolling = True
+                fc.log(6, "Touch-down: roll-out")
+        if self.rolling:
+            tp = pilot.takeoff_params.value
+            pilot.fly_attitude(nav, dt, 0.0, 0.0, 0.0, rudder=rudder, elevator=0.01 * tp.tdrag_elev)
+            return
+        # Exponential flare: the demanded sink falls with height, settling at LAND_SINK;
+        # its time constant makes it start at the sink rate the flare began with.
+        tau = self.flare_height / self.flare_sink
+        sink_dem = max(lp.sink, min(self.flare_sink, max(height, 0.0) / max(tau, 0.1)))
+        error = nav.velocity_ned[2] - sink_dem  # sinking too fast: positive, pitch up
+        self._pitch_trim += FLARE_PITCH_I * error * dt
+        lo, hi = math.radians(lp.pitch_deg), math.radians(FLARE_PITCH_MAX)
+        self._pitch_trim = max(lo, min(hi, self._pitch_trim))
+        pitch = max(lo, min(hi, self._pitch_trim + FLARE_PITCH_GAIN * error))
+        pilot.fly_attitude(nav, dt, bank, pitch, 0.0, rudder=rudder)
 
     @property
     def done(self) -> bool:
