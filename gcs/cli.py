@@ -22,6 +22,8 @@ import enum
 import sys
 
 from gcs import excite_command, logs_command
+from gcs.ident import command as ident_command
+from gcs.synth import command as synth_command
 from gcs.api import connect_async
 from gcs.errors import (ConnectionStringError, FileFormatError, GcsError, LinkError,
                         LinkLostError, OperationTimeout, UnknownModeError,
@@ -131,6 +133,9 @@ def build_parser():
     diff.add_argument("--tlog", metavar="PATH")
     logs_command.add_parser(sub, link_options)
     excite_command.add_parser(sub, link_options)
+    # Offline work on files: no link, so these run their own ``func`` directly.
+    ident_command.add_parser(sub).set_defaults(func=ident_command.run)
+    synth_command.add_parser(sub).set_defaults(func=synth_command.run)
     return parser
 
 
@@ -140,6 +145,8 @@ def main(argv=None):
         args = build_parser().parse_args(argv)
         if args.command == "app" or (args.command is None and _interactive()):
             return _run_app(args)
+        if getattr(args, "func", None) is not None:
+            return int(args.func(args))
         if getattr(args, "action", None) is None:
             raise _UsageError("missing command; try 'gcs mission --help' or 'gcs params --help' "
                               "(in a terminal, 'gcs' alone opens the app)")

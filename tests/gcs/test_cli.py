@@ -144,3 +144,18 @@ def test_port_in_use_is_one_line(capsys, gcs_port, tmp_path):
         s.bind(("127.0.0.1", gcs_port))
         code, _, err = run(capsys, "params", "get", "X", "--connect", f"udpin:127.0.0.1:{gcs_port}")
     assert code == ExitCode.BAD_INPUT and "cannot open" in err
+
+
+@pytest.mark.parametrize("argv, code", [
+    (["synth", "{missing}", "--method", "hinf", "--out", "{out}"], 2),
+    (["ident", "{missing}", "--input", "RCOU.C1", "--output", "ATT.Roll", "--out", "{out}"], 1),
+])
+def test_offline_commands_are_wired_and_fail_in_one_line(tmp_path, capsys, argv, code):
+    """`gcs ident` and `gcs synth` reach their own code and refuse a missing file cleanly."""
+    from gcs.cli import main
+
+    args = [a.format(missing=tmp_path / "nope.json", out=tmp_path / "out") for a in argv]
+    assert main(args) == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nope.json" in err[0]
+    assert not (tmp_path / "out").exists()
