@@ -15,13 +15,13 @@ import json
 import math
 import os
 import platform
-import socket
 import subprocess
 import sys
 import time
 
 from gcs.api import connect
 from gcs.link.codec import mavlink
+from gcs.link.url import free_udp_port
 from gcs.mission_item import MissionItem
 from gcs.services.command import CommandFailed
 
@@ -29,12 +29,6 @@ __all__ = ["main", "fly_mission"]
 
 EARTH_RADIUS = 6378137.0
 GOAL = 50.0  # × real time, the issue's target
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _offset(lat, lon, north, east):
@@ -77,7 +71,7 @@ def _arm(vehicle, deadline: float = 60.0) -> None:
 
 def fly_mission(frame: str, timeout: float = 240.0) -> dict:
     """Fly one mission in lockstep; returns simulated and wall seconds and messages heard."""
-    port = _free_udp_port()
+    port = free_udp_port()
     args = [sys.executable, "-m", "autopilot.cli", "--frame", frame, "--lockstep", "--seed", "3",
             "--mavlink", f"udpout:127.0.0.1:{port}"]
     if frame == "plane":

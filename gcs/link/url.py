@@ -11,11 +11,12 @@ Accepted forms (an optional ``//`` after the scheme is allowed, as MAVSDK writes
     tlog:PATH[@SPEED]    replay a telemetry log as if live
 """
 
+import socket
 from dataclasses import dataclass
 
 from gcs.errors import ConnectionStringError
 
-__all__ = ["LinkSpec", "parse_connection_string", "DEFAULT_BAUD"]
+__all__ = ["LinkSpec", "parse_connection_string", "DEFAULT_BAUD", "free_udp_port"]
 
 DEFAULT_BAUD = 57600
 _NET_KINDS = {"udpin": "udpin", "udp": "udpin", "udpout": "udpout", "tcp": "tcp", "tcpin": "tcpin"}
@@ -133,3 +134,10 @@ def _serial(url, device, baud_text):
     if baud <= 0:
         raise ConnectionStringError(url, "baud rate must be positive")
     return LinkSpec(kind="serial", url=url, device=device, baud=baud)
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port on ``host`` that nobody is bound to right now (for a ``udpin:`` link)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]

@@ -1,0 +1,3 @@
+"""Screens of the ground-station app: one per mode, plus modals."""
+
+__all__ = []

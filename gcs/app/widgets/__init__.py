@@ -1,0 +1,3 @@
+"""Widgets of the ground-station app: one data item each."""
+
+__all__ = []
