@@ -8,6 +8,9 @@ Examples
     A plane in level flight at 100 m, five times real time, in a west wind.
 ``autopilot --lockstep --mavlink udpin:127.0.0.1:14560 --mavlink udpout:127.0.0.1:14550``
     As fast as the host allows, on two links.
+``autopilot --signing-key ~/.skyloop/vehicle1.key``
+    MAVLink 2 signing with the key in that file (``gcs signing keygen`` makes one;
+    ``gcs signing setup`` sends one, and the vehicle stores it there).
 ``autopilot --frame heli --log-dir ./logs``
     On-board DataFlash logs (one ``NNNNNNNN.BIN`` per arming) in ``./logs``; the
     default is ``skyloop-logs/<frame>-sysid<N>`` in the system's temporary directory.
@@ -105,6 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="on-board log directory (default: skyloop-logs/<frame>-sysid<N> in the "
                            "temporary directory)")
     logs.add_argument("--no-logs", action="store_true", help="write no on-board logs")
+    parser.add_argument("--signing-key", metavar="FILE",
+                        help="MAVLink 2 signing key file (mode 0600): used if it exists, written "
+                             "by SETUP_SIGNING; signed packets only are then accepted")
     parser.add_argument("--duration", type=_positive_float, metavar="S",
                         help="stop after S simulated seconds (default: run until interrupted)")
     return parser
@@ -131,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     config_kwargs = dict(frame=args.frame, sysid=args.sysid, links=links,
                          home=args.home or DEFAULT_HOME, speedup=args.speedup, lockstep=args.lockstep,
                          params_path=args.params, seed=args.seed, wind=args.wind,
-                         airborne=args.airborne, log_dir=log_dir)
+                         airborne=args.airborne, log_dir=log_dir, signing_key=args.signing_key)
     try:
         runner = Runner(RunnerConfig(**config_kwargs))
     except (ValueError, ParamError, OSError) as exc:

@@ -121,7 +121,10 @@ class VehicleStatus:
     sensors_healthy: int = 0
     landed_state: int = 1                # MAV_LANDED_STATE
     load: float = 0.0                    # 0..1 of the loop budget
+    failsafe: int = 0                    # failsafes in force: 1 GCS, 2 battery, 4 geofence
     reached: Sequence[int] = field(default_factory=tuple)  # items reached since last snapshot
+    ekf_flags: int = -1                  # EKF_STATUS_FLAGS; −1 = the estimator has no report
+    ekf_ratios: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # vel, pos, hgt, mag test ratios
 
 
 class FlightInterface(Protocol):
@@ -163,6 +166,10 @@ class FlightInterface(Protocol):
                             vn: float | None, ve: float | None, vd: float | None,
                             yaw: float | None) -> CommandOutcome:
         """Guided-mode target in the local NED frame about home (``None`` = not set)."""
+        ...
+
+    def gcs_heartbeat(self, t: float) -> None:
+        """Optional: a ground station's HEARTBEAT arrived at clock time ``t`` (GCS failsafe)."""
         ...
 
     def aux_function(self, function: int, position: int) -> CommandOutcome:

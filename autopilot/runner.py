@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,9 +36,9 @@ import numpy as np
 from numba import njit
 
 from autopilot.flight import FlightController, flight_param_groups
-from autopilot.flight.estimator import ComplementaryEstimator, TruthEstimator
+from autopilot.flight.estimator import TruthEstimator, make_estimator
 from autopilot.hal import ActuatorCommand, GpsReading, SensorFrame, TruthSample
-from autopilot.params import ParamStore
+from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
 from sim.airframe import get_airframe
 from sim.errors import SimConfigError
 from sim.geodesy import GeodeticPoint
@@ -59,6 +59,18 @@ HELI_TURBULENCE_AIRSPEED = 5.0   # m/s: frozen-turbulence speed floor for a hove
 PLANE_CRUISE = 25.0              # m/s, trim speed of the airborne start
 PLANE_START_ALTITUDE = 100.0     # m above home for the airborne start
 AIRSPEED_NOISE = 0.2             # m/s, 1σ of the simulated pitot
+
+# RunnerConfig.estimator → AHRS_EKF_TYPE ("param" reads the parameter, "truth" is the test option).
+ESTIMATOR_CHOICES = {"param": None, "complementary": 0, "ekf": 2, "hinf": 10, "truth": None}
+
+# Simulator parameters (SITL's SIM_*): the runner's, never the flight code's.
+SIM_PARAMS = (
+    param_group(
+        "SIM_",
+        ParamSpec("GPS_DISABLE", 0, "", type=ParamType.INT8, values={0: "GPS on", 1: "GPS cut"},
+                  description="Simulator: cut the GPS signal (receiver reports no fix)"),
+    ),
+)
 
 EndpointFactory = Callable[[FlightController, ParamStore, Callable[[], float]], Any]
 
@@ -122,8 +134,10 @@ class RunnerConfig:
         Seeds the sensors and the turbulence.
     wind : str
         Wind specification (see :func:`parse_wind`); ``""`` for calm air.
-    estimator : ``"complementary"`` or ``"truth"``
-        ``"truth"`` (truth pass-through) is a test option only.
+    estimator : ``"param"``, ``"complementary"``, ``"ekf"``, ``"hinf"`` or ``"truth"``
+        ``"param"`` (default): the one ``AHRS_EKF_TYPE`` selects (0 complementary,
+        2 EKF, 10 H∞); the names force one; ``"truth"`` (truth pass-through) is a
+        test option only.
     airborne : bool
         Plane only: start in trimmed level flight at 25 m/s, 100 m above home.
     heading : float
@@ -135,6 +149,14 @@ class RunnerConfig:
     log_dir : str or None
         Directory of the on-board DataFlash logs (one per arming, served over the
         MAVLink log protocol); ``None`` logs nothing.
+    signing_key : str or None
+        MAVLink 2 signing key file (see :mod:`autopilot.mavlink.signing`): used when it
+        exists, written by SETUP_SIGNING, so signing survives a restart.
+    imu_config, gps_config, baro_config, mag_config : sensor configs or None
+        Error models of the simulated sensors (``sim.sensors``: coloured noise,
+        vibration, GPS steps and outages, compass disturbances); ``None`` for the
+        defaults. The runner still sets the IMU rate (control rate), the GPS home
+        and the baro origin altitude.
     """
 
     frame: str = "heli"
@@ -146,7 +168,7 @@ class RunnerConfig:
     params_path: str | None = None
     seed: int = 0
     wind: str = ""
-    estimator: str = "complementary"
+    estimator: str = "param"
     airborne: bool = False
     heading: float = 0.0
     physics_rate: float = 400.0
@@ -154,6 +176,11 @@ class RunnerConfig:
     mavlink_rate: float = 50.0
     battery: BatteryModel = field(default_factory=BatteryModel)
     log_dir: str | None = None
+    signing_key: str | None = None
+    imu_config: ImuConfig | None = None
+    gps_config: GpsConfig | None = None
+    baro_config: BaroConfig | None = None
+    mag_config: MagConfig | None = None
 
     def __post_init__(self):
         if self.frame not in ("heli", "plane"):
@@ -162,8 +189,9 @@ class RunnerConfig:
             raise SimConfigError("sysid", f"must be 1..255, got {self.sysid}")
         if not (math.isfinite(self.speedup) and 0.01 <= self.speedup <= 1000.0):
             raise SimConfigError("speedup", f"must be 0.01..1000, got {self.speedup}")
-        if self.estimator not in ("complementary", "truth"):
-            raise SimConfigError("estimator", f"must be complementary or truth, got {self.estimator!r}")
+        if self.estimator not in ESTIMATOR_CHOICES:
+            raise SimConfigError("estimator", f"must be one of {', '.join(ESTIMATOR_CHOICES)}, "
+                                              f"got {self.estimator!r}")
         ratio = self.physics_rate / self.control_rate
         if self.control_rate <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise SimConfigError("physics_rate", "must be a whole multiple of control_rate")
@@ -291,10 +319,10 @@ class Runner:
         lat, lon, alt = parse_home(config.home)
         self.home = GeodeticPoint(lat=math.radians(lat), lon=math.radians(lon), alt=alt)
         seeds = np.random.SeedSequence(config.seed).spawn(6)
-        self.imu = Imu(ImuConfig(rate=config.control_rate), seed=seeds[0])
-        self.gps = Gps(GpsConfig(home=self.home), seed=seeds[1])
-        self.baro = Baro(BaroConfig(origin_altitude=alt), seed=seeds[2])
-        self.mag = Mag(MagConfig(), seed=seeds[3])
+        self.imu = Imu(replace(config.imu_config or ImuConfig(), rate=config.control_rate), seed=seeds[0])
+        self.gps = Gps(replace(config.gps_config or GpsConfig(), home=self.home), seed=seeds[1])
+        self.baro = Baro(replace(config.baro_config or BaroConfig(), origin_altitude=alt), seed=seeds[2])
+        self.mag = Mag(config.mag_config or MagConfig(), seed=seeds[3])
         self._airspeed_rng = np.random.default_rng(seeds[4])
         start_alt = PLANE_START_ALTITUDE if config.frame == "plane" else 0.0
         self.wind = WindField(parse_wind(config.wind, config.frame, altitude=max(10.0, start_alt)),
@@ -306,7 +334,8 @@ class Runner:
         self._winds = np.zeros((self.substeps, 6))
         self._work = np.empty((5, self.airframe.n_states))
 
-        self.params = ParamStore(flight_param_groups(config.frame))
+        self.params = ParamStore(flight_param_groups(config.frame) + list(SIM_PARAMS))
+        self.params.subscribe(self._sim_param_changed)
         # The magnetic model's declination, as ArduPilot's COMPASS_AUTODEC would find it.
         self.params.set("COMPASS_DEC", self.mag.config.declination, persist=False)
         if config.params_path is not None:
@@ -323,8 +352,12 @@ class Runner:
             self.params.set("INITIAL_MODE", 5, persist=False)
         self.messages: list[tuple[float, int, str]] = []
         self.endpoint = None
-        estimator = TruthEstimator() if config.estimator == "truth" else ComplementaryEstimator(
-            self.params, rate=config.control_rate)
+        if config.estimator == "truth":
+            estimator = TruthEstimator()
+        else:
+            kind = None if config.estimator == "param" else ESTIMATOR_CHOICES[config.estimator]
+            estimator = make_estimator(self.params, rate=config.control_rate, kind=kind)
+        self.gps.enabled = not self.params.get("SIM_GPS_DISABLE")
         self.flight = FlightController(config.frame, self.params, estimator, on_message=self._message)
         if config.frame == "plane" and config.airborne:
             # Launched from home earlier: home is the configured point on the ground.
@@ -350,7 +383,7 @@ class Runner:
                                                        log_flush=self.logger.flush,
                                                        log_busy=lambda: self.logger.logging)
             self.endpoint = MavlinkEndpoint(self.flight, self.params, config.sysid, list(config.links),
-                                            self.clock, **logs)
+                                            self.clock, signing_key_path=config.signing_key, **logs)
         self._mavlink_every = max(1, int(round(config.control_rate / config.mavlink_rate)))
 
     # ------------------------------------------------------------ building
@@ -389,6 +422,23 @@ class Runner:
             self.logger.message(severity, text)
         if self.endpoint is not None and hasattr(self.endpoint, "statustext"):
             self.endpoint.statustext(severity, text)
+
+    def _sim_param_changed(self, name: str, value: float) -> None:
+        if name == "SIM_GPS_DISABLE" and hasattr(self, "gps"):
+            self.gps.enabled = not value
+
+    @property
+    def gps_enabled(self) -> bool:
+        """Whether the simulated receiver has signal (``SIM_GPS_DISABLE`` = 0)."""
+        return self.gps.enabled
+
+    def set_gps_enabled(self, enabled: bool) -> None:
+        """Cut (``False``) or restore the GPS signal, as SITL's ``SIM_GPS_DISABLE``.
+
+        Fixes already in the receiver's latency buffer are still delivered; then
+        the receiver reports NO_FIX until the signal returns.
+        """
+        self.params.set("SIM_GPS_DISABLE", 0 if enabled else 1, persist=False)
 
     # --------------------------------------------------------------- clock
     def clock(self) -> float:

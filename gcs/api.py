@@ -25,13 +25,15 @@ import threading
 from gcs.errors import GcsError, VehicleNotFoundError
 from gcs.files.tlog import TlogWriter
 from gcs.link.hub import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Hub
+from gcs.link.signing import read_key_file
 from gcs.vehicle import Vehicle
 
 __all__ = ["connect", "connect_async", "AsyncGroundStation", "GroundStation", "BlockingProxy"]
 
 
 async def connect_async(urls, *, system_id=GCS_SYSTEM_ID, component_id=GCS_COMPONENT_ID,
-                        tlog=None, heartbeat_period=1.0, stream_rate=4.0):
+                        tlog=None, heartbeat_period=1.0, stream_rate=4.0, signing_key=None,
+                        link_lost_after=None):
     """Open links and return an `AsyncGroundStation` (must be called on a running loop).
 
     Parameters
@@ -46,13 +48,20 @@ async def connect_async(urls, *, system_id=GCS_SYSTEM_ID, component_id=GCS_COMPO
         GCS heartbeat period, s (None sends none).
     stream_rate : float or None
         Telemetry rate to request from each vehicle, Hz.
+    signing_key : bytes, str or Path, optional
+        MAVLink 2 signing: a 32-byte key, or a key file (`gcs.link.signing.read_key_file`).
+        Everything sent is signed and only verified frames are accepted.
+    link_lost_after : float, optional
+        Seconds of vehicle silence before an operation fails with `LinkLostError`
+        (default 5); raise it to ride out link cuts.
 
     Raises
     ------
-    ConnectionStringError, LinkError
+    ConnectionStringError, LinkError, SigningKeyError
     """
     gs = AsyncGroundStation(system_id=system_id, component_id=component_id, tlog=tlog,
-                            heartbeat_period=heartbeat_period, stream_rate=stream_rate)
+                            heartbeat_period=heartbeat_period, stream_rate=stream_rate,
+                            signing_key=signing_key, link_lost_after=link_lost_after)
     try:
         for url in [urls] if isinstance(urls, str) else list(urls):
             await gs.add_link(url)
@@ -75,9 +84,12 @@ class AsyncGroundStation:
     """
 
     def __init__(self, *, system_id=GCS_SYSTEM_ID, component_id=GCS_COMPONENT_ID, tlog=None,
-                 heartbeat_period=1.0, stream_rate=4.0):
+                 heartbeat_period=1.0, stream_rate=4.0, signing_key=None, link_lost_after=None):
+        if signing_key is not None and not isinstance(signing_key, (bytes, bytearray)):
+            signing_key = read_key_file(signing_key)
         writer = TlogWriter(tlog) if tlog is not None else None
-        self.hub = Hub(system_id, component_id, heartbeat_period, writer)
+        self.hub = Hub(system_id, component_id, heartbeat_period, writer,
+                       signing_key=signing_key, link_lost_after=link_lost_after)
         self.stream_rate = stream_rate
         self.vehicles = {}
         self.hub.system_listeners.append(self._on_system)

@@ -21,7 +21,7 @@ import asyncio
 import enum
 import sys
 
-from gcs import excite_command, logs_command
+from gcs import excite_command, logs_command, relay_command, signing_command, tune_command
 from gcs.ident import command as ident_command
 from gcs.synth import command as synth_command
 from gcs.api import connect_async
@@ -77,6 +77,8 @@ def build_parser():
         p.add_argument("--wait", type=float, default=10.0, metavar="S",
                        help="how long to wait for the vehicle's heartbeat")
         p.add_argument("--tlog", metavar="PATH", help="write a .tlog (file or directory)")
+        p.add_argument("--signing-key", metavar="FILE",
+                       help="MAVLink 2 signing key file: sign everything, accept only verified")
 
     app = sub.add_parser("app", help="the terminal ground station (also: gcs with no command)")
     app.add_argument("--connect", action="append", metavar="URL",
@@ -133,9 +135,12 @@ def build_parser():
     diff.add_argument("--tlog", metavar="PATH")
     logs_command.add_parser(sub, link_options)
     excite_command.add_parser(sub, link_options)
+    tune_command.add_parser(sub, link_options)
+    signing_command.add_parser(sub, link_options)
     # Offline work on files: no link, so these run their own ``func`` directly.
     ident_command.add_parser(sub).set_defaults(func=ident_command.run)
     synth_command.add_parser(sub).set_defaults(func=synth_command.run)
+    relay_command.add_parser(sub).set_defaults(func=relay_command.run)
     return parser
 
 
@@ -156,7 +161,8 @@ def main(argv=None):
     except KeyboardInterrupt:
         return _fail(ExitCode.INTERRUPTED, "interrupted")
     except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError,
-            excite_command.ExciteInputError, logs_command.LogsInputError) as exc:
+            excite_command.ExciteInputError, logs_command.LogsInputError,
+            signing_command.SigningKeyError, tune_command.TuneInputError) as exc:
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except (VehicleNotFoundError, LinkLostError) as exc:
         return _fail(ExitCode.NO_VEHICLE, str(exc))
@@ -199,7 +205,8 @@ async def _dispatch(args):
         args.items = _read_items(args.plan, _MISSION_TYPES[getattr(args, "type", "mission")])
     elif args.command == "params" and args.action in ("load", "diff"):
         args.wanted = read_param_file(args.file)
-    gs = await connect_async(args.connect, tlog=args.tlog)
+    gs = await connect_async(args.connect, tlog=args.tlog,
+                             signing_key=getattr(args, "signing_key", None))
     try:
         vehicle = await gs.vehicle(args.sysid, args.wait)
         return await handler(args, vehicle)

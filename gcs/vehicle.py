@@ -7,10 +7,12 @@ blocking scripts.
 import asyncio
 import copy
 import math
+import time
 from dataclasses import dataclass
 
 from gcs.errors import LinkLostError, OperationTimeout
 from gcs.link.codec import mavlink
+from gcs.link.signing import signing_timestamp
 from gcs.modes import mode_names, mode_number
 from gcs.services.channel import LINK_LOST_AFTER, HubChannel
 from gcs.services.command import CommandClient
@@ -19,7 +21,7 @@ from gcs.services.mission import MissionClient
 from gcs.services.param import ParamClient, detect_param_encoding
 from gcs.services.telemetry import TelemetryClient, VehicleState
 
-__all__ = ["Vehicle", "LinkStatus"]
+__all__ = ["Vehicle", "LinkStatus", "SigningStatus"]
 
 # how often to re-request what a vehicle should have sent us by now, s
 _REQUEST_PERIOD = 2.0
@@ -54,6 +56,29 @@ class LinkStatus:
     loss_fraction: float
     rate: float
     age: float
+
+
+@dataclass(frozen=True)
+class SigningStatus:
+    """MAVLink 2 signing as the ground station sees it (counters are the hub's, all links).
+
+    Attributes
+    ----------
+    vehicle : str
+        "off", "signed" or "verified": the vehicle's last HEARTBEAT (`VehicleState.signing`).
+    key_loaded : bool
+        The ground station signs what it sends and accepts only verified frames.
+    accepted, unsigned_allowed, rejected_unsigned, rejected_signature, rejected_replay : int
+        Verification counts since the key was first loaded.
+    """
+
+    vehicle: str
+    key_loaded: bool
+    accepted: int
+    unsigned_allowed: int
+    rejected_unsigned: int
+    rejected_signature: int
+    rejected_replay: int
 
 
 class Vehicle:
@@ -127,6 +152,56 @@ class Vehicle:
             duplicates=sum(s.sequence.duplicates for s in stats),
             loss_fraction=lost / (lost + received) if lost + received else 0.0,
             rate=sum(s.rate(now) for s in stats), age=min(s.age(now) for s in stats))
+
+    def signing_status(self):
+        """The `SigningStatus` of this vehicle's link."""
+        c = self.hub.signing.counters
+        return SigningStatus(self.state.signing, self.hub.signing.enabled, c.accepted,
+                             c.unsigned_allowed, c.rejected_unsigned, c.rejected_signature,
+                             c.rejected_replay)
+
+    async def setup_signing(self, key, timeout=10.0):
+        """Give the vehicle signing key `key` (SETUP_SIGNING) and switch this ground station to it.
+
+        The message travels signed with the key loaded now, if any (a vehicle that already
+        signs accepts a new key only that way), and in clear text: do this over a link you
+        trust. There is no acknowledgement in MAVLink, so success is a heartbeat signed
+        with the new key, verified here. ``key=None`` turns signing off on both sides.
+
+        Raises
+        ------
+        OperationTimeout
+            when no heartbeat signed with the new key (or, for None, no unsigned one)
+            arrives within `timeout` seconds; the ground station's key is put back.
+        """
+        old = self.hub.signing.key
+        secret = bytes(32) if key is None else bytes(key)
+        stamp = 0 if key is None else signing_timestamp(time.time())
+        msg = mavlink.MAVLink_setup_signing_message(self.system_id, self.channel.component_id,
+                                                    secret, stamp)
+        want = "off" if key is None else "verified"
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        try:
+            while True:
+                # SETUP_SIGNING is not acknowledged and may be lost: repeat it, under the
+                # old key, until the vehicle's heartbeat shows the new state
+                if old is not None:
+                    self.hub.set_signing_key(old)
+                self.hub.send(msg)
+                self.hub.set_signing_key(key)
+                self.state.signing = "pending"
+                try:
+                    await self.wait_for(lambda s: s.signing == want,
+                                        min(2.5, max(0.1, deadline - loop.time())),
+                                        f"a heartbeat with signing {want}")
+                    return self.signing_status()
+                except OperationTimeout:
+                    if loop.time() >= deadline:
+                        raise
+        except BaseException:
+            self.hub.set_signing_key(old)
+            raise
 
     def snapshot(self):
         """A copy of the state, safe to keep."""

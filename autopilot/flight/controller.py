@@ -32,7 +32,8 @@ from typing import Callable, Sequence
 
 from autopilot.flight.arming import prearm_failure
 from autopilot.flight.battery import BatteryMonitor
-from autopilot.flight.estimator import ComplementaryEstimator, Estimator, NavState
+from autopilot.flight.estimator import Estimator, NavState, make_estimator
+from autopilot.flight.failsafe import Failsafes
 from autopilot.flight.geo import GeoReference
 from autopilot.flight.land_detector import HeliLandDetector, PlaneLandDetector
 from autopilot.flight.mission import MissionExecutor, validate_mission
@@ -80,7 +81,7 @@ class FlightController:
     params : ParamStore
         Holding :func:`autopilot.flight.parameters.flight_param_groups` of the type.
     estimator : Estimator, optional
-        Default :class:`ComplementaryEstimator`.
+        Default: the one ``AHRS_EKF_TYPE`` selects (:func:`~autopilot.flight.estimator.make_estimator`).
     on_message : callable(severity, text), optional
         Receives every log line (the runner forwards them as STATUSTEXT).
     """
@@ -90,7 +91,7 @@ class FlightController:
         self.vehicle_type = vehicle_type
         self.channel_names = channels_for(vehicle_type)
         self.params = params
-        self.estimator = estimator if estimator is not None else ComplementaryEstimator(params)
+        self.estimator = estimator if estimator is not None else make_estimator(params)
         self.nav: NavState = self.estimator.state
         self.on_message = on_message
         self.messages: deque[tuple[float, int, str]] = deque(maxlen=200)
@@ -112,6 +113,8 @@ class FlightController:
 
             self.pilot = PlanePilot(params)
             self.land_detector = PlaneLandDetector(landed=True)
+        # the state-space slot reports refused commits and reverts as STATUSTEXT
+        self.pilot.ssc.on_message = self.log
         self.executor = MissionExecutor(lambda item, seq: False, lambda item, seq: True,
                                        self.change_speed_silently, lambda: None,
                                        lambda text: self.log(Severity.INFO, text))
@@ -128,6 +131,7 @@ class FlightController:
         self._was_landed = True
         self._load = 0.0
         self.sysid = SystemId(self)
+        self.failsafe = Failsafes(self)  # GCS loss, low battery, geofence (autopilot/flight/failsafe.py)
         self.output = ActuatorCommand(tuple(self.pilot.outputs), self.channel_names, False)
 
     # ------------------------------------------------------------------ loop
@@ -138,11 +142,14 @@ class FlightController:
         self.dt = dt
         self.last_frame = frame
         self.nav = nav = self.estimator.update(frame, dt)
+        for severity, text in getattr(self.estimator, "drain_events", tuple)():
+            self.log(severity, text)  # "GPS lost", "GPS recovered" as STATUSTEXT
         self.battery.update(frame.battery_voltage, frame.battery_current, dt)
         if self.home is None and nav.health.position and nav.origin is not None:
             self._set_home_here("home set at first position fix")
         self._update_landed(dt)
         self._failsafes(dt)
+        self.failsafe.update(dt)
         injection = None
         if self.vehicle_type == "plane" and self.sysid.active:
             # The plane's excitation rides on whatever mode flies: set before, add after.
@@ -354,8 +361,9 @@ class FlightController:
         if self.vehicle_type == "plane":
             present |= SENSOR_BITS["airspeed"]
         healthy = present
-        if not nav.health.attitude:
-            healthy &= ~SENSOR_BITS["ahrs"]
+        report = getattr(self.estimator, "report", None)
+        if not nav.health.attitude or (report is not None and report.flags & 1024):
+            healthy &= ~SENSOR_BITS["ahrs"]  # 1024: EKF_UNINITIALIZED
         if not gps_ok:
             healthy &= ~SENSOR_BITS["gps"]
         if frame is not None and not math.isfinite(frame.baro_alt):
@@ -366,6 +374,7 @@ class FlightController:
             healthy &= ~SENSOR_BITS["airspeed"]
         if not self.armed and prearm_failure(self) is not None:
             healthy &= ~SENSOR_BITS["prearm"]
+        present, enabled, healthy = self.failsafe.sensor_bits(present, present, healthy)
         if self.landed:
             landed_state = LANDED_STATE_TAKEOFF if (self.armed and getattr(self.mode, "taking_off", False)) \
                 else LANDED_STATE_ON_GROUND
@@ -397,10 +406,18 @@ class FlightController:
             nav_bearing=wrap_2pi(self.pilot.nav_bearing(nav)), target_bearing=target_bearing,
             nav_roll=self.pilot.nav_roll, nav_pitch=self.pilot.nav_pitch, alt_error=alt_error,
             xtrack_error=self.pilot.crosstrack_error(),
-            servo_pwm=self.output.pwm(), rc_pwm=(), sensors_present=present, sensors_enabled=present,
-            sensors_healthy=healthy, landed_state=landed_state, load=max(0.0, min(1.0, self._load)),
+            servo_pwm=self.output.pwm(), rc_pwm=(), sensors_present=present, sensors_enabled=enabled,
+            sensors_healthy=healthy, failsafe=self.failsafe.active, landed_state=landed_state,
+            load=max(0.0, min(1.0, self._load)),
             reached=self.executor.drain_reached(),
+            ekf_flags=report.flags if report is not None else -1,
+            ekf_ratios=(report.velocity_ratio, report.pos_horiz_ratio, report.pos_vert_ratio,
+                        report.compass_ratio) if report is not None else (0.0, 0.0, 0.0, 0.0),
         )
+
+    def gcs_heartbeat(self, t: float) -> None:
+        """A ground-station HEARTBEAT arrived at flight time ``t`` (for the GCS failsafe)."""
+        self.failsafe.gcs_heartbeat(t)
 
     def arm(self, force: bool = False) -> CommandOutcome:
         if self.armed:

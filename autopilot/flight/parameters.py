@@ -29,15 +29,19 @@ def flight_param_groups(vehicle_type: str) -> list[tuple[ParamSpec, ...]]:
 
     from autopilot.flight.excitation import sid_params
 
-    common = (ESTIMATOR_PARAMS, BATTERY_PARAMS, ARMING_PARAMS, sid_params(vehicle_type))
+    from autopilot.flight.failsafe import failsafe_params
+
+    common = (ESTIMATOR_PARAMS, BATTERY_PARAMS, ARMING_PARAMS, sid_params(vehicle_type),
+              failsafe_params(vehicle_type))
     if vehicle_type == "heli":
         from autopilot.flight.control.heli_attitude import HELI_ATTITUDE_PARAMS
+        from autopilot.flight.control.heli_pilot import HELI_SSC_PARAMS
         from autopilot.flight.control.heli_position import HELI_POSITION_PARAMS
         from autopilot.flight.control.wpnav import WPNAV_PARAMS
         from autopilot.flight.modes.heli.behaviours import HELI_BEHAVIOUR_PARAMS
 
         return _flatten(*common, HELI_ATTITUDE_PARAMS, HELI_POSITION_PARAMS, WPNAV_PARAMS,
-                        HELI_BEHAVIOUR_PARAMS)
+                        HELI_BEHAVIOUR_PARAMS, HELI_SSC_PARAMS)
     if vehicle_type == "plane":
         from autopilot.flight.control.plane_pilot import PLANE_PARAMS
 

@@ -14,6 +14,7 @@ MISSION_ITEM_REACHED straight away.
 from __future__ import annotations
 
 import logging
+import os
 import time
 from dataclasses import fields
 from typing import Callable, Collection, Sequence
@@ -27,6 +28,7 @@ from autopilot.mavlink.log_server import DEFAULT_RATE as LOG_DATA_RATE
 from autopilot.mavlink.log_server import LogServer
 from autopilot.mavlink.mission_server import DEFAULT_FRAMES, DEFAULT_MISSION_COMMANDS, MissionServer
 from autopilot.mavlink.param_server import ParamServer
+from autopilot.mavlink.signing import Signing, SigningKeyError, read_key_file, write_key_file
 from autopilot.mavlink.statustext import StatusTextQueue
 from autopilot.mavlink.telemetry_server import TelemetryServer
 from autopilot.mavlink.wire import COMPONENT_ID, Clock, Message, addresses, mavlink
@@ -84,6 +86,15 @@ class MavlinkEndpoint:
         Flush the log being written; whether one is being written.
     log_rate : float
         LOG_DATA messages per second of the clock.
+    signing_key_path : str or Path, optional
+        Key file of MAVLink 2 signing (:mod:`.signing`): loaded when it exists (signing
+        on from the start), written when SETUP_SIGNING sets a key, removed when it
+        turns signing off. Without it a key set by SETUP_SIGNING lasts until exit.
+
+    Attributes
+    ----------
+    signing : Signing
+        Shared by every link; ``signing.counters`` counts accepted and rejected frames.
 
     Raises
     ------
@@ -104,7 +115,8 @@ class MavlinkEndpoint:
                  on_reboot: Callable[[], None] | None = None,
                  extra_capabilities: int = 0,
                  log_store=None, log_flush: Callable[[], None] | None = None,
-                 log_busy: Callable[[], bool] | None = None, log_rate: float = LOG_DATA_RATE):
+                 log_busy: Callable[[], bool] | None = None, log_rate: float = LOG_DATA_RATE,
+                 signing_key_path=None):
         if not 1 <= int(sysid) <= 255:
             raise ValueError(f"MAVLink system id must be 1..255, got {sysid}")
         self.sysid = int(sysid)
@@ -120,12 +132,19 @@ class MavlinkEndpoint:
         self.send_errors = 0
         self.foreign = 0  # messages addressed to another system or component
         self.links: list[Link] = []
+        self.signing_key_path = signing_key_path
+        key = None
+        if signing_key_path is not None and os.path.exists(signing_key_path):
+            key = read_key_file(signing_key_path)  # SigningKeyError (a ValueError) names the file
+        self.signing = Signing(key, unix_clock)
         try:
             for link in links:
                 self.links.append(open_link(link, self.sysid, self.compid) if isinstance(link, str) else link)
         except Exception:
             self.close()
             raise
+        for link_id, link in enumerate(self.links):
+            link.attach_signing(self.signing, link_id)
 
         now = self.now
         send = self.send
@@ -145,7 +164,7 @@ class MavlinkEndpoint:
                                     busy=log_busy, rate=log_rate)
         self.ftp_server = FtpNakServer(send, crc32=self._log_crc32)
         self._handlers: dict[str, Listener] = {
-            "HEARTBEAT": self.gcs.handle_heartbeat,
+            "HEARTBEAT": self._handle_heartbeat,
             "PARAM_REQUEST_LIST": self.param_server.handle_param_request_list,
             "PARAM_REQUEST_READ": self.param_server.handle_param_request_read,
             "PARAM_SET": self.param_server.handle_param_set,
@@ -169,6 +188,7 @@ class MavlinkEndpoint:
             "LOG_REQUEST_DATA": self.log_server.handle_log_request_data,
             "LOG_REQUEST_END": self.log_server.handle_log_request_end,
             "LOG_ERASE": self.log_server.handle_log_erase,
+            "SETUP_SIGNING": self._handle_setup_signing,
         }
 
     # -- the runner's calls -----------------------------------------------------
@@ -249,8 +269,8 @@ class MavlinkEndpoint:
 
     @property
     def rx_errors(self) -> int:
-        """Bad frames received on all links."""
-        return sum(link.stats.rx_bad for link in self.links)
+        """Bad frames, and frames refused by signing, received on all links."""
+        return sum(link.stats.rx_bad + link.stats.rx_rejected for link in self.links)
 
     @property
     def stats(self) -> LinkStats:
@@ -294,6 +314,40 @@ class MavlinkEndpoint:
             return None
         self.log_server._flush()
         return store.crc32(int(m.group(1)), length or None)
+
+    def _handle_heartbeat(self, msg: Message) -> None:
+        self.gcs.handle_heartbeat(msg)
+        if msg.type == mavlink.MAV_TYPE_GCS:
+            notify = getattr(self.flight, "gcs_heartbeat", None)  # optional in FlightInterface
+            if notify is not None:
+                notify(self._now)
+
+    def _handle_setup_signing(self, msg: Message) -> None:
+        # An unsigned SETUP_SIGNING reaches this point only while signing is off: the
+        # links drop it otherwise, so changing or clearing a key needs the current key.
+        if msg.target_system != self.sysid:
+            return  # a key is for one vehicle: never take it from a broadcast
+        key = bytes(msg.secret_key)
+        if not any(key) and msg.initial_timestamp == 0:
+            self.signing.set_key(None)
+            if self.signing_key_path is not None and os.path.exists(self.signing_key_path):
+                os.unlink(self.signing_key_path)
+            self.statustext(5, "Signing disabled")
+            return
+        try:
+            self.signing.set_key(key)
+        except SigningKeyError as exc:
+            self.statustext(3, f"SETUP_SIGNING refused: {exc}")
+            return
+        if self.signing_key_path is None:
+            self.statustext(4, "Signing enabled (key not stored: no --signing-key file)")
+            return
+        try:
+            write_key_file(self.signing_key_path, key)
+        except OSError as exc:
+            self.statustext(3, f"Signing enabled, key not stored: {exc.strerror or exc}")
+            return
+        self.statustext(5, "Signing enabled, key stored")
 
     def _reboot(self) -> None:
         self.log_server.reset()

@@ -31,13 +31,16 @@ def base_mode_of(status: VehicleStatus) -> int:
 
 
 def build_heartbeat(status: VehicleStatus) -> Message:
-    """HEARTBEAT as ArduPilot sends it (STANDBY on the ground, ACTIVE when flying)."""
+    """HEARTBEAT as ArduPilot sends it (STANDBY on the ground, ACTIVE when flying,
+    CRITICAL while armed with a failsafe in force)."""
     try:
         mav_type = MAV_TYPES[status.vehicle_type]
     except KeyError:
         raise ValueError(f"vehicle_type must be one of {sorted(MAV_TYPES)}, "
                          f"got {status.vehicle_type!r}") from None
     system_status = mavlink.MAV_STATE_ACTIVE if status.flying else mavlink.MAV_STATE_STANDBY
+    if status.failsafe and status.armed:
+        system_status = mavlink.MAV_STATE_CRITICAL  # as ArduPilot while a failsafe acts
     return mavlink.MAVLink_heartbeat_message(
         mav_type, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base_mode_of(status),
         max(0, int(status.mode_number)), system_status, 3)

@@ -64,6 +64,7 @@ class LinkStats:
     rx_bytes: int = 0
     rx_bad: int = 0          # bad prefix, CRC, length or signature
     rx_unknown: int = 0      # valid frame of a message id the dialect lacks
+    rx_rejected: int = 0     # valid frame refused by signing (unsigned, forged, replayed)
     tx_packets: int = 0
     tx_bytes: int = 0
     tx_errors: int = 0       # sends that failed or were dropped (buffer full, no peer)
@@ -93,6 +94,12 @@ class Link:
         self._datagram = datagram
         self._encoder = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self._parser = self._new_parser()
+        self.signing = None  # a Signing shared by the endpoint's links, once attached
+
+    def attach_signing(self, signing, link_id: int) -> None:
+        """Sign what this link sends (as MAVLink link ``link_id``) and verify what it receives."""
+        self.signing = signing
+        signing.attach(self._encoder, link_id)
 
     # -- public -------------------------------------------------------------
     def receive(self, now: float) -> list[Message]:
@@ -104,7 +111,9 @@ class Link:
         return messages
 
     def send(self, msg: Message, now: float) -> None:
-        """Encode ``msg`` with this link's sequence number and write it."""
+        """Encode ``msg`` with this link's sequence number (signed when signing is on) and write it."""
+        if self.signing is not None:
+            self.signing.stamp(self._encoder)
         buf = msg.pack(self._encoder)
         self._encoder.seq = (self._encoder.seq + 1) % 256
         if self._write_bytes(buf, now):
@@ -144,6 +153,8 @@ class Link:
                 self.stats.rx_bad += 1
             elif kind.startswith("UNKNOWN_"):
                 self.stats.rx_unknown += 1
+            elif self.signing is not None and self.signing.check(msg) is not None:
+                self.stats.rx_rejected += 1
             else:
                 self.stats.rx_packets += 1
                 out.append(msg)

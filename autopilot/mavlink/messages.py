@@ -34,6 +34,7 @@ __all__ = [
     "build_mission_current",
     "build_mission_item_reached",
     "build_autopilot_version",
+    "build_ekf_status_report",
     "encode_version",
 ]
 
@@ -193,6 +194,20 @@ def build_mission_current(status: VehicleStatus) -> Message:
 
 def build_mission_item_reached(seq: int) -> Message:
     return mavlink.MAVLink_mission_item_reached_message(_clamp(seq, 0, _UINT16_MAX))
+
+
+def build_ekf_status_report(status: VehicleStatus) -> Message | None:
+    """EKF_STATUS_REPORT: the estimator's flags and innovation test ratios.
+
+    The ratios are ArduPilot's: normalised innovation over its gate (< 0.5 good,
+    > 1 rejected); MAVProxy and QGC colour them that way. ``None`` when the
+    estimator keeps no report (the truth pass-through used in tests).
+    """
+    if status.ekf_flags < 0:
+        return None
+    vel, pos, hgt, mag = (v if math.isfinite(v) else 0.0 for v in status.ekf_ratios)
+    return mavlink.MAVLink_ekf_status_report_message(
+        _clamp(status.ekf_flags, 0, _UINT16_MAX), vel, pos, hgt, mag, 0.0, 0.0)
 
 
 def encode_version(major: int, minor: int, patch: int, kind: int = _FIRMWARE_TYPE_OFFICIAL) -> int:

@@ -36,6 +36,7 @@ AUTOPILOT_VERSION = _M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
 HOME_POSITION = _M.MAVLINK_MSG_ID_HOME_POSITION
 EXTENDED_SYS_STATE = _M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 HEARTBEAT = _M.MAVLINK_MSG_ID_HEARTBEAT
+EKF_STATUS_REPORT = _M.MAVLINK_MSG_ID_EKF_STATUS_REPORT
 
 MAX_RATE = 50.0  # Hz: faster requests are clamped (ArduPilot caps stream rates too)
 
@@ -55,7 +56,7 @@ STREAM_GROUPS: Mapping[int, tuple[int, ...]] = {
     _M.MAV_DATA_STREAM_POSITION: (GLOBAL_POSITION_INT, LOCAL_POSITION_NED),
     _M.MAV_DATA_STREAM_EXTRA1: (ATTITUDE,),
     _M.MAV_DATA_STREAM_EXTRA2: (VFR_HUD,),
-    _M.MAV_DATA_STREAM_EXTRA3: (SYSTEM_TIME, BATTERY_STATUS),
+    _M.MAV_DATA_STREAM_EXTRA3: (SYSTEM_TIME, BATTERY_STATUS, EKF_STATUS_REPORT),
 }
 
 StatusProvider = Callable[[], VehicleStatus]
@@ -104,6 +105,7 @@ class TelemetryServer:
             BATTERY_STATUS: m.build_battery_status,
             HOME_POSITION: m.build_home_position,
             EXTENDED_SYS_STATE: m.build_extended_sys_state,
+            EKF_STATUS_REPORT: m.build_ekf_status_report,
         }
         self._requested: dict[int, float | None] = {}  # msg id → interval s (None = disabled)
         self._next_due: dict[int, float] = {}

@@ -89,6 +89,19 @@ def parse_plan(text, path="<text>"):
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise FileFormatError(path, exc.lineno, None, f"invalid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise FileFormatError(path, None, None, "JSON nested too deeply") from None
+    try:
+        return _parse_doc(doc, path)
+    except (TypeError, ValueError, AttributeError, KeyError, IndexError, OverflowError) as exc:
+        if isinstance(exc, FileFormatError):
+            raise
+        # valid JSON of a shape no check above foresaw (found by fuzzing): still one line
+        raise FileFormatError(path, None, None,
+                              f"unexpected plan structure ({type(exc).__name__}: {exc})") from None
+
+
+def _parse_doc(doc, path):
     if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
         raise FileFormatError(path, None, "fileType", "not a QGC plan (fileType must be 'Plan')")
     mission = _require(path, doc, "mission", dict, "mission")

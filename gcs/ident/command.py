@@ -15,7 +15,7 @@ from gcs.ident.errors import IdentError
 from gcs.ident.model_file import write_model
 from gcs.ident.pipeline import METHODS, IdentRequest, identify
 from gcs.ident.report import summary_text, write_report
-from gcs.ident.segments import parse_range
+from gcs.ident.segments import parse_range, parse_ranges
 
 __all__ = ["add_parser", "run"]
 
@@ -27,7 +27,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("log", help="log file")
     p.add_argument("--input", required=True, help="input signal name(s), comma separated (e.g. RCOU.C1)")
     p.add_argument("--output", required=True, help="output signal name(s), comma separated (e.g. RATE.R)")
-    p.add_argument("--segment", help="time range T0:T1 (s) instead of the detected excitation")
+    p.add_argument("--segment", help="time range(s) T0:T1[,T2:T3...] (s) instead of the detected excitation")
     p.add_argument("--band", help="frequency band F0:F1 (Hz)")
     p.add_argument("--method", choices=METHODS, default="freq")
     p.add_argument("--orders", help="freq: NUM,DEN; bj: NB,NC,ND,NF,NK")
@@ -35,6 +35,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=100.0, help="analysis sample rate (Hz)")
     p.add_argument("--cutoff", type=float, help="zero-phase low-pass (Hz) on inputs and outputs alike")
     p.add_argument("--actuator", help="greybox: known servo WN,ZETA (rad/s, -)")
+    p.add_argument("--windows", help="spectral windows: lengths in s (30,20,10) or 'band' (half the record "
+                                     "down to two periods of the band's lowest frequency)")
+    p.add_argument("--nominal-orders", help="freq/bj with several segments: NUM,DEN of the nominal model "
+                                            "(default the member orders)")
+    p.add_argument("--weight-order", type=int, default=2, help="pole/zero pairs of W2hat (default 2)")
+    p.add_argument("--no-uncertainty", action="store_true",
+                   help="do not derive nominal + W2hat from several segments")
     p.add_argument("--out", help="model JSON file to write")
     p.add_argument("--report", help="directory for the Markdown report and plots")
     p.set_defaults(func=run)
@@ -70,11 +77,27 @@ def _request(args) -> IdentRequest:
         except ValueError:
             raise ValueError(f"--actuator must be WN,ZETA, got {args.actuator!r}") from None
         actuator = (wn, zeta)
+    windows = None
+    if args.windows:
+        if args.windows.strip() == "band":
+            windows = "band"
+        else:
+            try:
+                windows = tuple(float(v) for v in args.windows.split(","))
+            except ValueError:
+                raise ValueError(f"--windows must be lengths in s or 'band', got {args.windows!r}") from None
+            if not all(math.isfinite(w) and w > 0 for w in windows):
+                raise ValueError(f"--windows must be positive lengths in s, got {args.windows!r}")
+    nominal_orders = _ints(args.nominal_orders, 2, "--nominal-orders") if args.nominal_orders else None
+    if args.weight_order < 1:
+        raise ValueError("--weight-order must be at least 1")
     return IdentRequest(inputs=tuple(s.strip() for s in args.input.split(",")),
                         outputs=tuple(s.strip() for s in args.output.split(",")),
-                        segment=parse_range(args.segment, "--segment") if args.segment else None,
+                        segment=parse_ranges(args.segment, "--segment") if args.segment else None,
                         band=band, method=args.method, orders=orders, delay=not args.no_delay,
-                        rate_hz=args.rate, cutoff_hz=args.cutoff, actuator=actuator)
+                        rate_hz=args.rate, cutoff_hz=args.cutoff, actuator=actuator, windows=windows,
+                        uncertainty=not args.no_uncertainty, nominal_orders=nominal_orders,
+                        weight_order=args.weight_order)
 
 
 def run(args) -> int:
@@ -92,7 +115,7 @@ def run(args) -> int:
         if args.out:
             write_model(args.out, result.model)
         if args.report:
-            write_report(result, args.report)
+            write_report(result, args.report, uncertainty=result.uncertainty)
     except (IdentError, GcsError, ValueError, OSError) as exc:
         print(f"gcs ident: {exc}", file=sys.stderr)
         return 1

@@ -126,6 +126,12 @@ def read_model(path) -> ModelFile:
     path = Path(path)
     try:
         d = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, RecursionError, json.JSONDecodeError) as exc:
         raise FileFormatError(path, None, None, f"not a readable model file ({exc})") from None
-    return ModelFile.from_dict(d, path)
+    if not isinstance(d, dict):
+        raise FileFormatError(path, None, None, "not a model file (expected a JSON object)")
+    try:
+        return ModelFile.from_dict(d, path)
+    except (TypeError, AttributeError) as exc:
+        # valid JSON of an unforeseen shape (found by fuzzing): still one line
+        raise FileFormatError(path, None, None, f"unexpected model structure ({exc})") from None

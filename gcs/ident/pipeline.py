@@ -9,6 +9,21 @@ Methods:
   remaining 30 % (fit %, Theil U).
 * ``greybox``: the helicopter attitude/flapping model; needs the lateral and longitudinal
   inputs and the roll and pitch rates, in that order.
+
+Model family and uncertainty (``freq`` with one input and one output, ``bj`` likewise,
+and two or more segments, e.g. one chirp per band as the seed paper): every segment
+gives its own model (fitted in that segment's band: its SIDS band or, without one, the
+request's band), the nominal P0 is fitted to the average of the members (each inside
+its band, no delay: the delay is folded into the weight) and W2hat bounds
+``|P_i/P0 − 1|`` plus twice each member's 1σ random error ε_r
+(:mod:`gcs.ident.uncertainty`). The result goes into the model file's ``uncertainty``
+entry, which ``gcs synth`` reads.
+
+Spectral windows: ``windows=None`` is CIFER's default set (`default_windows`);
+``"band"`` uses five windows from half the shortest record down to two periods of the
+band's lowest frequency, so that every window estimates the whole band. Short windows
+smear lightly damped modes (leakage bias of several per cent next to a rotor–body or
+phugoid mode on clean data); the band rule trades random error for that bias.
 """
 
 from __future__ import annotations
@@ -23,11 +38,12 @@ from gcs.ident.greybox import (fit_frequency, helicopter_attitude_model, helicop
                                model_state_space)
 from gcs.ident.model_file import ModelFile, TransferFunctionEntry
 from gcs.ident.polynomial import bj, fit_percent, theil_u
+from gcs.ident.uncertainty import uncertainty_from_family
 from gcs.ident.preprocess import PreprocessOptions, preprocess
 from gcs.ident.segments import find_segments
 from gcs.ident.tffit import fit_transfer_function
 
-__all__ = ["IdentRequest", "IdentResult", "identify", "METHODS"]
+__all__ = ["IdentRequest", "IdentResult", "identify", "band_windows", "METHODS"]
 
 METHODS = ("freq", "bj", "greybox")
 _MIN_MEAN_COHERENCE = 0.6
@@ -41,8 +57,8 @@ class IdentRequest:
     ----------
     inputs, outputs : tuple of str
         Signal names in the table.
-    segment : tuple of float or None
-        User time range (s).
+    segment : tuple or None
+        User time range ``(t0, t1)`` (s), or a tuple of such ranges (one record each).
     band : tuple of float or None
         Band (rad/s); default from SIDS or the coherent range.
     method : str
@@ -57,6 +73,17 @@ class IdentRequest:
         Zero-phase low-pass applied to inputs and outputs alike.
     actuator : tuple or None
         Known (ωn, ζ) servo model for greybox.
+    windows : tuple of float, str or None
+        Spectral window lengths (s); ``"band"`` for the band rule (module docstring);
+        None for the default set.
+    uncertainty : bool
+        With one input, one output and two or more segments, fit one model per segment
+        and derive the nominal model and W2hat from the family.
+    nominal_orders : tuple of int or None
+        (num, den) of the continuous nominal fit; default the member orders (freq) or
+        (1, 2) (bj).
+    weight_order : int
+        Pole/zero pairs of W2hat.
     """
 
     inputs: tuple
@@ -69,6 +96,10 @@ class IdentRequest:
     rate_hz: float | None = 100.0
     cutoff_hz: float | None = None
     actuator: tuple | None = None
+    windows: tuple | str | None = None
+    uncertainty: bool = True
+    nominal_orders: tuple | None = None
+    weight_order: int = 2
 
 
 @dataclass
@@ -87,6 +118,8 @@ class IdentResult:
     warnings: list = field(default_factory=list)
     records: list = field(default_factory=list)
     model: ModelFile | None = None
+    members: list = field(default_factory=list)
+    uncertainty: object = None
 
 
 def _records(table, request, segments):
@@ -111,6 +144,93 @@ def _records(table, request, segments):
     return [x[:, :n_in] for x in recs], [x[:, n_in:] for x in recs], dt
 
 
+def band_windows(record_length: float, band, n: int = 5) -> tuple:
+    """Window lengths (s) from half the record down to two periods of ``band[0]`` (rad/s).
+
+    Raises
+    ------
+    RecordTooShortError
+        if half the record does not hold two periods of the band's lowest frequency.
+    """
+    t_max = 0.5 * float(record_length)
+    t_min = 4.0 * np.pi / float(band[0])
+    if t_min > t_max * (1 + 1e-9):
+        raise RecordTooShortError(f"half the record ({t_max:.3g} s) is shorter than two periods of "
+                                  f"{band[0]:.3g} rad/s ({t_min:.3g} s)")
+    return tuple(float(v) for v in np.geomspace(t_max, min(t_min, t_max), n))
+
+
+def _spectral_options(request, band, u, dt):
+    windows = request.windows
+    if isinstance(windows, str):
+        if windows != "band":
+            raise IdentError(f"unknown window rule {windows!r}; give lengths in s or 'band'")
+        if band is None:
+            raise IdentError("the 'band' window rule needs a band (from SIDS or --band)")
+        windows = band_windows(max(len(x) for x in u) * dt, band)
+    return SpectralOptions(band=band, windows=tuple(windows) if windows else None)
+
+
+def _interp_log(omega_from, values, omega_to):
+    ok = np.isfinite(values)
+    if not ok.any():
+        return np.full(np.shape(omega_to), np.inf)
+    return np.interp(np.log(omega_to), np.log(omega_from[ok]), values[ok], left=np.inf, right=np.inf)
+
+
+def _tf_entry(num, den, delay=0.0, dt=None) -> dict:
+    return {"num": [float(v) for v in np.ravel(num)], "den": [float(v) for v in np.ravel(den)],
+            "delay": float(delay), "dt": dt}
+
+
+def _family(table, request, segments, band, result, units_in, units_out):
+    """One model per segment → nominal + W2hat (SISO ``freq`` or ``bj``)."""
+    iname, oname = request.inputs[0], request.outputs[0]
+    members, bands, errors, entries = [], [], [], []
+    for seg in segments:
+        u, y, dt = _records(table, request, [seg])
+        seg_band = seg.band or band
+        if seg_band is None:
+            raise IdentError("a model family needs each segment's band (SIDS) or --band")
+        opts = _spectral_options(request, seg_band, u, dt)
+        fr = frequency_responses(u, y, dt, input_names=request.inputs, output_names=request.outputs,
+                                 input_units=units_in, output_units=units_out, options=opts)[(iname, oname)]
+        if request.method == "freq":
+            num, den = request.orders or (0, 2)
+            m = fit_transfer_function(fr, num, den, delay=request.delay, band=seg_band)
+            entries.append(dict(_tf_entry(m.num, m.den, m.delay), band_rad_s=list(seg_band), J=m.cost,
+                                segment=[seg.t0, seg.t1]))
+        else:
+            orders = request.orders or (2, 1, 1, 2, 1)
+            m = bj(u[0][:, 0], y[0][:, 0], *orders, dt=dt).to_control()
+            entries.append(dict(_tf_entry(np.ravel(m.num[0][0]), np.ravel(m.den[0][0]), 0.0, dt),
+                                band_rad_s=list(seg_band), segment=[seg.t0, seg.t1]))
+        members.append(m)
+        bands.append(tuple(seg_band))
+        errors.append(fr)
+    lo = band[0] if band else min(b[0] for b in bands)
+    hi = band[1] if band else max(b[1] for b in bands)
+    omega = np.geomspace(lo, hi, 60)
+    eps = np.array([_interp_log(fr.omega, np.where(fr.coherence > 0, fr.random_error, np.nan), omega)
+                    for fr in errors])
+    if request.nominal_orders:
+        n_num, n_den = request.nominal_orders
+    elif request.method == "freq":
+        n_num, n_den = request.orders or (0, 2)
+    else:
+        n_num, n_den = 1, 2
+    unc = uncertainty_from_family(members, omega, num_order=n_num, den_order=n_den, bands=bands,
+                                  member_errors=eps, weight_order=request.weight_order)
+    result.members = members
+    result.uncertainty = unc
+    return {"nominal": _tf_entry(np.ravel(unc.nominal.num[0][0]), np.ravel(unc.nominal.den[0][0]), unc.nominal_delay),
+            "weight": _tf_entry(np.ravel(unc.weight.num[0][0]), np.ravel(unc.weight.den[0][0])),
+            "input": iname, "output": oname, "nominal_method": unc.nominal_method,
+            "omega": unc.omega, "envelope": unc.envelope, "weight_magnitude": unc.weight_magnitude,
+            "margin": unc.margin, "stable": unc.stable, "minimum_phase": unc.minimum_phase,
+            "members": entries, "n_sigma": 2.0}
+
+
 def identify(table, request: IdentRequest) -> IdentResult:
     """Run the identification the request describes on ``table``.
 
@@ -125,9 +245,18 @@ def identify(table, request: IdentRequest) -> IdentResult:
     segments = find_segments(table, request.inputs[0], user_range=request.segment)
     band = request.band or next((s.band for s in segments if s.band), None)
     u, y, dt = _records(table, request, segments)
-    shortest = min(len(x) for x in u) * dt
-    if band is not None and shortest < 2.0 * 2 * np.pi / band[0] * 2:
-        raise RecordTooShortError(f"segment of {shortest:.3g} s is too short for {band[0]:.3g} rad/s; "
+    # Each segment must hold two windows of two periods of its own band's lowest frequency
+    # (segments of a multi-band family have their own SIDS bands); the pooled band needs
+    # that of the longest.
+    for seg, x in zip(segments, u):
+        own = seg.band if (seg.band and len(segments) > 1) else band
+        if own is not None and len(x) * dt < 4 * 2 * np.pi / own[0]:
+            raise RecordTooShortError(f"segment {seg.t0:.2f}-{seg.t1:.2f} s of {len(x) * dt:.3g} s is too short for "
+                                      f"{own[0]:.3g} rad/s; it needs at least {4 * 2 * np.pi / own[0]:.3g} s "
+                                      "(two windows of two periods)")
+    longest = max(len(x) for x in u) * dt
+    if band is not None and longest < 4 * 2 * np.pi / band[0]:
+        raise RecordTooShortError(f"the longest segment ({longest:.3g} s) is too short for {band[0]:.3g} rad/s; "
                                   f"it needs at least {4 * 2 * np.pi / band[0]:.3g} s (two windows of two periods)")
     result = IdentResult(request, table.source, segments, dt, records=list(zip(u, y)))
     units_in = tuple(table.unit(n) for n in request.inputs)
@@ -135,7 +264,7 @@ def identify(table, request: IdentRequest) -> IdentResult:
     if request.method in ("freq", "greybox"):
         result.responses = frequency_responses(u, y, dt, input_names=request.inputs, output_names=request.outputs,
                                                input_units=units_in, output_units=units_out,
-                                               options=SpectralOptions(band=band))
+                                               options=_spectral_options(request, band, u, dt))
         for key, fr in result.responses.items():
             mc = fr.mean_coherence(band)
             if mc < _MIN_MEAN_COHERENCE:
@@ -197,6 +326,10 @@ def identify(table, request: IdentRequest) -> IdentResult:
                             for n in fit.values}
         model.figures = {"J": {k: v for k, v in fit.cost.items() if k != "J_avg"}, "J_avg": fit.j_avg}
         result.warnings += [f"skipped: {s}" for s in fit.skipped]
+    if (request.uncertainty and request.method in ("freq", "bj") and len(segments) >= 2
+            and len(request.inputs) == 1 and len(request.outputs) == 1):
+        model.uncertainty = _family(table, request, segments, band, result, units_in, units_out)
+        model.figures["W2hat_margin"] = model.uncertainty["margin"]
     model.figures["warnings"] = list(result.warnings)
     model.provenance = {"log": table.source, "format": table.format, "method": request.method,
                         "segments": [[s.t0, s.t1, s.source] for s in segments],

@@ -24,6 +24,11 @@ def summary_text(result) -> str:
              "segments: " + ", ".join(f"{s.t0:.2f}-{s.t1:.2f} s ({s.source})" for s in result.segments)]
     for key, fr in result.responses.items():
         lines.append(f"  {key[1]}/{key[0]}: mean coherence {fr.mean_coherence(result.request.band):.2f}")
+    unc = getattr(result, "uncertainty", None)
+    if unc is not None:
+        lines.append(f"  family of {len(result.members)} models: nominal {unc.nominal_method}, "
+                     f"|W2hat| {unc.weight_magnitude.min():.3g}…{unc.weight_magnitude.max():.3g} "
+                     f"over {unc.omega[0]:.3g}…{unc.omega[-1]:.3g} rad/s, margin {unc.margin:.2f}")
     for key, fit in result.tf_fits.items():
         lines.append(f"  tf {key[1]}/{key[0]}: num {np.array2string(fit.num, precision=4)} "
                      f"den {np.array2string(fit.den, precision=4)} delay {fit.delay * 1e3:.1f} ms  J = {fit.cost:.1f}")

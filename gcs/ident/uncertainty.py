@@ -8,6 +8,12 @@ Nominal choices: the average of the members' frequency responses, fitted by a tr
 function of given orders (CIFER cost, coherence 1), or the member that gives the smallest
 peak relative error to the others.
 
+Members identified from band-limited excitations (one chirp band each, as the seed
+paper's family) are only supported by data inside their band; outside it a fitted model
+is an extrapolation. Given ``bands``, a member takes part in the average and in the
+envelope only at the grid frequencies inside its band (every grid frequency must be
+inside at least one band).
+
 The weight is ``W2hat(s) = k ∏ (s + z_i)/(s + p_i)`` with ``z_i, p_i > 0`` — stable and
 minimum phase by construction. Its log-magnitude is fitted to the upper envelope with
 under-estimation penalised ten times more than over-estimation, then ``k`` is raised until
@@ -31,6 +37,7 @@ __all__ = [
     "UncertaintyModel",
     "family_responses",
     "relative_errors",
+    "band_mask",
     "nominal_average",
     "nominal_min_bound",
     "fit_multiplicative_weight",
@@ -53,7 +60,7 @@ class UncertaintyModel:
     omega : ndarray
         Grid (rad/s).
     envelope : ndarray
-        ``max_i |P_i/P0 − 1|`` on the grid.
+        ``max_i |P_i/P0 − 1|`` on the grid (plus the members' errors when given).
     weight_magnitude : ndarray
         ``|W2hat(jω)|`` on the grid.
     stable, minimum_phase, bounds : bool
@@ -104,26 +111,54 @@ def relative_errors(responses, nominal) -> np.ndarray:
     return np.abs(np.asarray(responses) / np.asarray(nominal)[None, :] - 1.0)
 
 
+def band_mask(bands, omega, n_models: int) -> np.ndarray:
+    """``(n_models, n_w)`` mask: member i is valid at ω inside ``bands[i]`` (all, if None).
+
+    Raises
+    ------
+    ValueError
+        if the number of bands differs from the number of members, or a grid
+        frequency lies in no band.
+    """
+    omega = np.asarray(omega, float)
+    if bands is None:
+        return np.ones((n_models, omega.size), bool)
+    if len(bands) != n_models:
+        raise ValueError(f"{len(bands)} bands for {n_models} members")
+    mask = np.array([(omega >= lo * (1 - 1e-6)) & (omega <= hi * (1 + 1e-6)) for lo, hi in bands])
+    if not mask.any(axis=0).all():
+        w = omega[~mask.any(axis=0)][0]
+        raise ValueError(f"{w:.3g} rad/s is inside no member's band; narrow the grid or add a member")
+    return mask
+
+
 def nominal_average(models, omega, num_order: int, den_order: int, *, delay: bool = False,
-                    n_points: int = 30) -> TransferFunctionFit:
+                    n_points: int = 30, bands=None) -> TransferFunctionFit:
     """Fit ``num_order/den_order`` to the average of the members' responses.
+
+    With ``bands`` (one ``(lo, hi)`` per member, rad/s) each frequency averages only
+    the members whose band holds it.
 
     Returns
     -------
     TransferFunctionFit
     """
     omega = np.asarray(omega, float)
-    avg = family_responses(models, omega).mean(axis=0)
+    r = family_responses(models, omega)
+    mask = band_mask(bands, omega, r.shape[0])
+    avg = np.sum(np.where(mask, r, 0.0), axis=0) / mask.sum(axis=0)
     fr = FrequencyResponse(omega=omega, response=avg, coherence=np.ones(omega.size),
                            random_error=np.zeros(omega.size), averages=np.ones(omega.size, int),
                            input_name="u", output_name="average", kind="family-average")
     return fit_transfer_function(fr, num_order, den_order, delay=delay, n_points=n_points)
 
 
-def nominal_min_bound(models, omega) -> int:
-    """Index of the member whose peak relative error to all others is smallest."""
+def nominal_min_bound(models, omega, bands=None) -> int:
+    """Index of the member whose peak relative error to all others is smallest
+    (each member compared inside its band only when ``bands`` is given)."""
     r = family_responses(models, omega)
-    peaks = [float(np.max(relative_errors(r, r[i]))) for i in range(r.shape[0])]
+    mask = band_mask(bands, omega, r.shape[0])
+    peaks = [float(np.max(np.where(mask, relative_errors(r, r[i]), 0.0))) for i in range(r.shape[0])]
     return int(np.argmin(peaks))
 
 
@@ -191,7 +226,8 @@ def fit_multiplicative_weight(omega, envelope, order: int = 2, safety: float = 1
 
 
 def uncertainty_from_family(models, omega, *, nominal="average", num_order: int = 0, den_order: int = 2,
-                            weight_order: int = 2, safety: float = 1.05) -> UncertaintyModel:
+                            weight_order: int = 2, safety: float = 1.05, bands=None, member_errors=None,
+                            n_sigma: float = 2.0) -> UncertaintyModel:
     """Nominal plant and multiplicative weight from a family of models.
 
     Parameters
@@ -206,6 +242,16 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
         Orders of the averaged nominal fit.
     weight_order : int
     safety : float
+    bands : sequence of (float, float), optional
+        Band (rad/s) each member is valid in (see the module docstring); default all
+        members everywhere.
+    member_errors : array (n_models, n_w), optional
+        1σ relative error of each member's response on the grid (e.g. the random error
+        ε_r of the frequency response it was fitted to): the envelope becomes
+        ``max_i (|P_i/P0 − 1| + n_sigma·ε_i)``, so the weight covers what the data
+        cannot tell apart, not only the spread of the fitted members.
+    n_sigma : float
+        Multiple of ``member_errors`` added.
 
     Returns
     -------
@@ -216,12 +262,13 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
         raise ValueError("an uncertainty model needs at least two members")
     omega = np.asarray(omega, float)
     r = family_responses(models, omega)
+    mask = band_mask(bands, omega, len(models))
     if nominal == "average":
-        fit = nominal_average(models, omega, num_order, den_order)
+        fit = nominal_average(models, omega, num_order, den_order, bands=bands)
         p0_tf, p0_delay = fit.to_control(), fit.delay
         p0 = fit.response(omega)
     elif nominal == "min-bound":
-        i = nominal_min_bound(models, omega)
+        i = nominal_min_bound(models, omega, bands)
         m = models[i]
         p0 = r[i]
         if isinstance(m, TransferFunctionFit):
@@ -232,7 +279,13 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
             p0_tf, p0_delay = control.tf(m), 0.0
     else:
         raise ValueError(f"unknown nominal choice {nominal!r}; use 'average' or 'min-bound'")
-    env = relative_errors(r, p0).max(axis=0)
+    rel = relative_errors(r, p0)
+    if member_errors is not None:
+        extra = np.asarray(member_errors, float)
+        if extra.shape != rel.shape:
+            raise ValueError(f"member_errors has shape {extra.shape}, expected {rel.shape}")
+        rel = rel + n_sigma * np.where(np.isfinite(extra), extra, 0.0)
+    env = np.where(mask, rel, 0.0).max(axis=0)
     weight, mag = fit_multiplicative_weight(omega, env, weight_order, safety)
     poles = weight.poles()
     zeros = weight.zeros()

@@ -26,14 +26,17 @@ class FramerCounters:
         Frames with a valid start and length but a wrong CRC or payload.
     unknown_frames : int
         Frames whose message id is not in the dialect (cannot be CRC-checked).
+    rejected_frames : int
+        Valid frames refused by signing (unsigned, wrong signature, replayed).
     """
 
-    __slots__ = ("bad_bytes", "bad_frames", "unknown_frames")
+    __slots__ = ("bad_bytes", "bad_frames", "unknown_frames", "rejected_frames")
 
     def __init__(self):
         self.bad_bytes = 0
         self.bad_frames = 0
         self.unknown_frames = 0
+        self.rejected_frames = 0
 
 
 class Framer:
@@ -43,12 +46,16 @@ class Framer:
     ----------
     counters : FramerCounters, optional
         Shared counters to update; a fresh one by default.
+    signing : gcs.link.signing.Signing, optional
+        When set, each checked frame must also pass ``signing.check`` (signature and
+        replay); a refused frame is skipped whole and counted in ``rejected_frames``.
     """
 
-    def __init__(self, counters=None):
+    def __init__(self, counters=None, signing=None):
         self._buf = bytearray()
         self._decoder = mavlink.MAVLink(None)
         self.counters = counters if counters is not None else FramerCounters()
+        self.signing = signing
 
     def feed(self, data, *, datagram=False):
         """Add bytes and return the complete messages they finish.
@@ -111,8 +118,12 @@ class Framer:
                 self.counters.bad_bytes += 1
                 pos += 1
                 continue
-            out.append(msg)
             pos += size
+            if self.signing is not None and self.signing.check(msg) is not None:
+                # a whole, valid frame that is not authentic: skip it, do not resync inside it
+                self.counters.rejected_frames += 1
+                continue
+            out.append(msg)
         del buf[:pos]
         if datagram and buf:
             self.counters.bad_bytes += len(buf)
@@ -135,6 +146,12 @@ class Encoder:
 
     def __init__(self, system_id, component_id):
         self._mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.signing = None
+
+    def attach_signing(self, signing, link_id):
+        """Sign every packet from now on (as MAVLink link `link_id`) while `signing` has a key."""
+        self.signing = signing
+        signing.attach(self._mav, link_id)
 
     @property
     def system_id(self):
@@ -147,7 +164,9 @@ class Encoder:
         return self._mav.srcComponent
 
     def pack(self, msg):
-        """Return the wire bytes for `msg` and advance the sequence number."""
+        """Return the wire bytes for `msg` (signed if signing is on); advance the sequence."""
+        if self.signing is not None:
+            self.signing.stamp(self._mav)
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
         return bytes(buf)

@@ -13,6 +13,7 @@ import time
 from gcs.errors import VehicleNotFoundError
 from gcs.link.codec import Encoder, mavlink
 from gcs.link.link import Link
+from gcs.link.signing import Signing, is_signed_frame
 from gcs.link.stats import SenderStatistics
 
 __all__ = ["Hub", "Subscription", "SystemRecord", "GCS_SYSTEM_ID", "GCS_COMPONENT_ID"]
@@ -53,6 +54,8 @@ class SystemRecord:
         Component id of that heartbeat (1 for ArduPilot).
     last_heartbeat : float
         Monotonic time of that heartbeat, s.
+    heartbeat_signed : bool
+        Whether that heartbeat was signed (and, with a key loaded, verified).
     """
 
     def __init__(self, system_id):
@@ -60,6 +63,7 @@ class SystemRecord:
         self.heartbeat = None
         self.autopilot_component = mavlink.MAV_COMP_ID_AUTOPILOT1
         self.last_heartbeat = float("-inf")
+        self.heartbeat_signed = False
 
 
 class Hub:
@@ -75,10 +79,16 @@ class Hub:
         Receives every packet sent and received.
     clock : callable
         Monotonic time source, s.
+    signing_key : bytes, optional
+        MAVLink 2 signing key: sign everything sent, accept only verified frames
+        (see `gcs.link.signing`); `set_signing_key` changes it later.
+    link_lost_after : float
+        Seconds of silence before an operation gives up with `LinkLostError`.
     """
 
     def __init__(self, system_id=GCS_SYSTEM_ID, component_id=GCS_COMPONENT_ID,
-                 heartbeat_period=1.0, tlog=None, clock=time.monotonic):
+                 heartbeat_period=1.0, tlog=None, clock=time.monotonic, signing_key=None,
+                 link_lost_after=None):
         self.system_id = system_id
         self.component_id = component_id
         self.heartbeat_period = heartbeat_period
@@ -92,6 +102,12 @@ class Hub:
         self._system_waiters = []
         self.system_listeners = []  # callables(record), run when a system first appears
         self._started = False
+        self.signing = Signing(signing_key)
+        self.link_lost_after = link_lost_after
+
+    def set_signing_key(self, key):
+        """Sign and verify with `key` from now on (None: signing off, accept everything)."""
+        self.signing.set_key(key)
 
     # --- lifecycle -------------------------------------------------------------------
     async def add_link(self, url):
@@ -103,6 +119,7 @@ class Hub:
         """
         encoder = Encoder(self.system_id, self.component_id)
         link = await Link.open(url, encoder, self._on_message)
+        link.attach_signing(self.signing, len(self.links))
         self.links.append(link)
         if not self._started:
             self._started = True
@@ -222,6 +239,7 @@ class Hub:
             if src_comp != mavlink.MAV_COMP_ID_AUTOPILOT1:
                 return  # a second component with its own heartbeat: keep the first
         record.heartbeat = msg
+        record.heartbeat_signed = is_signed_frame(msg.get_msgbuf())
         record.autopilot_component = src_comp
         record.last_heartbeat = now
         if new:

@@ -36,6 +36,14 @@ class Link:
         self._framers = {}
         self._routes = {}  # system id -> peer it was last heard from
         self.transport = None
+        self.signing = None
+
+    def attach_signing(self, signing, link_id):
+        """Sign what this link sends and verify what it receives with `signing`."""
+        self.signing = signing
+        self.encoder.attach_signing(signing, link_id)
+        for framer in self._framers.values():
+            framer.signing = signing
 
     @classmethod
     async def open(cls, url, encoder, on_message):
@@ -88,7 +96,7 @@ class Link:
     def _received(self, data, peer, datagram):
         framer = self._framers.get(peer)
         if framer is None:
-            framer = self._framers[peer] = Framer(self.counters)
+            framer = self._framers[peer] = Framer(self.counters, self.signing)
         for msg in framer.feed(data, datagram=datagram):
             self.packets_received += 1
             self._routes[msg.get_srcSystem()] = peer

@@ -118,7 +118,9 @@ def read_dataflash(path) -> LogTable:
         t = float(m.TimeUS) * 1e-6 if "TimeUS" in fields else float(m._timestamp)
         inst = ""
         if m.fmt.instance_field is not None:
-            i = int(getattr(m, m.fmt.columns[m.fmt.instance_field]))
+            # pymavlink names the instance column (older versions gave its index)
+            field = m.fmt.instance_field
+            i = int(getattr(m, field if isinstance(field, str) else m.fmt.columns[field]))
             inst = f"[{i}]" if i else ""
         if mtype == "MODE":
             num = getattr(m, "ModeNum", getattr(m, "Mode", None))
@@ -250,8 +252,12 @@ def read_csv(path) -> LogTable:
         naming the line of a non-numeric value or a missing time column.
     """
     path = Path(path)
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        # a binary or corrupt file given as CSV: one line naming it, not a traceback
+        raise FileFormatError(path, None, None, f"not a text CSV file: {exc}") from None
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
     if len(rows) < 2:
         raise FileFormatError(path, None, None, "needs a header row and data")

@@ -14,6 +14,9 @@ __all__ = ["Channel", "HubChannel", "Operation", "RetryTimer", "RttEstimator", "
 
 # a vehicle that has sent nothing for this long is gone, s (any message counts)
 LINK_LOST_AFTER = 5.0
+# silent this long (1.5 heartbeats and every telemetry stream missing): the link is cut,
+# not lossy, so retransmitting would only spend retries the operation needs afterwards
+PAUSE_RETRIES_AFTER = 1.5
 
 
 class RttEstimator:
@@ -195,6 +198,11 @@ class HubChannel(Channel):
     def now(self):
         return self.hub.clock()
 
+    @property
+    def link_lost_after(self):
+        """The hub's silence limit for operations, s (None: `LINK_LOST_AFTER`)."""
+        return getattr(self.hub, "link_lost_after", None)
+
     def last_heard_age(self):
         stats = self.hub.sender_statistics(self.system_id)
         if not stats:
@@ -202,8 +210,19 @@ class HubChannel(Channel):
         return self.now() - max(s.last_heard for s in stats.values())
 
 
-async def run_operation(op, channel, link_lost_after=LINK_LOST_AFTER):
+async def run_operation(op, channel, link_lost_after=None):
     """Run `op` against `channel` until it finishes.
+
+    While the vehicle is completely silent (longer than `PAUSE_RETRIES_AFTER`) timeouts
+    are held back, so a link cut shorter than `link_lost_after` costs no retries: the
+    operation resumes where it was when the vehicle is heard again (an operation with a
+    ``link_resumed(now)`` method is told, to restart what the vehicle may have dropped).
+
+    Parameters
+    ----------
+    link_lost_after : float, optional
+        Silence that fails the operation, s; default the channel's ``link_lost_after``
+        or `LINK_LOST_AFTER`.
 
     Returns
     -------
@@ -216,8 +235,11 @@ async def run_operation(op, channel, link_lost_after=LINK_LOST_AFTER):
         The operation's error, or `LinkLostError` if the vehicle falls silent (also
         when a timeout came while nothing at all was heard from the vehicle).
     """
+    if link_lost_after is None:
+        link_lost_after = getattr(channel, "link_lost_after", None) or LINK_LOST_AFTER
     wake = asyncio.Event()
     started = channel.now()
+    was_cut = False
 
     def on_message(msg):
         if not op.done:
@@ -229,6 +251,8 @@ async def run_operation(op, channel, link_lost_after=LINK_LOST_AFTER):
         op.start(channel.now())
         while not op.done:
             delay = 0.25 if op.deadline is None else op.deadline - channel.now()
+            if was_cut:
+                delay = max(delay, 0.1)  # a timeout held back is still due: wait, do not spin
             if delay > 0:
                 wake.clear()
                 try:
@@ -236,7 +260,14 @@ async def run_operation(op, channel, link_lost_after=LINK_LOST_AFTER):
                 except asyncio.TimeoutError:
                     pass
             now = channel.now()
-            if not op.done and op.deadline is not None and now >= op.deadline:
+            cut = channel.last_heard_age() > PAUSE_RETRIES_AFTER and now - started > PAUSE_RETRIES_AFTER
+            if was_cut and not cut and not op.done:
+                # the vehicle is back: state it kept alone (an upload it drove) may be gone
+                resumed = getattr(op, "link_resumed", None)
+                if resumed is not None:
+                    resumed(now)
+            was_cut = cut
+            if not op.done and op.deadline is not None and now >= op.deadline and not cut:
                 op.handle_timeout(now)
             if not op.done and channel.last_heard_age() > link_lost_after:
                 op.fail(LinkLostError(

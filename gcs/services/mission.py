@@ -134,6 +134,9 @@ class MissionUpload(Operation):
         SEND_ITEMS = 2
         WAIT_ACK = 3
 
+    MAX_RESTARTS = 10  # uploads started over after the vehicle cancelled (or dropped) one
+    RESTART_AFTER = 3.0  # s without any MISSION_REQUEST before starting over
+
     def __init__(self, send, target, rtt, items, mission_type=0, progress=None, timeout=1.0,
                  retries=15):
         super().__init__()
@@ -146,6 +149,9 @@ class MissionUpload(Operation):
         self._highest = -1
         self._last_seq = None
         self._last_int = True
+        self._restarts = 0
+        self._last_now = 0.0
+        self._last_request = 0.0
 
     def start(self, now):
         self._send_count(now, first=True)
@@ -154,6 +160,7 @@ class MissionUpload(Operation):
         kind = msg.get_type()
         if getattr(msg, "mission_type", 0) != self.mission_type:
             return
+        self._last_now = now
         if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             self._on_request(msg.seq, kind == "MISSION_REQUEST_INT", now)
         elif kind == "MISSION_ACK":
@@ -167,12 +174,30 @@ class MissionUpload(Operation):
             self.fail(MissionTimeout(f"mission upload: {what} ({self._timer.attempts + 1} tries)"))
         elif self.step is self.Step.SEND_COUNT:
             self._send_count(now, first=False)
+        elif (now - self._last_request > self.RESTART_AFTER and self._restarts < self.MAX_RESTARTS
+              and self.step is self.Step.SEND_ITEMS):
+            # a vehicle driving an upload repeats its request every second or so; none for
+            # this long means it has cancelled (its cancel ACK lost too) and ignores items.
+            # Repeats alone are no sign: on a lossy link they are normal, and a restart
+            # begins again at item 0. MISSION_COUNT restarts the vehicle's side.
+            self._restarts += 1
+            self.link_resumed(now)
         else:
             # the vehicle may not have heard the item: repeat it
             self._send_item(self._last_seq, self._last_int)
             self.deadline = self._timer.sent(now, first=False)
 
+    def link_resumed(self, now):
+        """After a link cut: the vehicle has likely cancelled the upload it was driving
+        (its item timeout is seconds), so start over with MISSION_COUNT, which restarts it.
+        Once the last item went out, the retries of it fetch the vehicle's (repeated) ACK."""
+        if self.step is not self.Step.WAIT_ACK:
+            self.step = self.Step.SEND_COUNT
+            self._highest = -1
+            self._send_count(now, first=True)
+
     def _send_count(self, now, first):
+        self._last_request = now  # the silence clock starts with each MISSION_COUNT
         self._send(mavlink.MAVLink_mission_count_message(
             *self._target, len(self.items), self.mission_type))
         self.deadline = self._timer.sent(now, first)
@@ -180,6 +205,7 @@ class MissionUpload(Operation):
     def _on_request(self, seq, as_int, now):
         if not self.items:
             return
+        self._last_request = now
         if seq >= len(self.items):
             self.fail(MissionProtocolError(
                 f"vehicle requested item {seq} of a {len(self.items)}-item upload"))
@@ -200,6 +226,16 @@ class MissionUpload(Operation):
             self.step = self.Step.WAIT_ACK
 
     def _on_ack(self, result):
+        if result == mavlink.MAV_MISSION_OPERATION_CANCELLED and self.step is self.Step.SEND_COUNT \
+                and self._restarts:
+            return  # the cancel of the attempt we just replaced, delayed on the link: stale
+        if (result == mavlink.MAV_MISSION_OPERATION_CANCELLED and self.step is not self.Step.SEND_COUNT
+                and self._restarts < self.MAX_RESTARTS):
+            # the vehicle gave up waiting for an item (lost on a bad link): start over
+            # rather than fail; a vehicle that keeps cancelling still ends the upload
+            self._restarts += 1
+            self.link_resumed(self._last_now)
+            return
         if result != mavlink.MAV_MISSION_ACCEPTED:
             self.fail(MissionRejected("mission upload", result))
         elif self.step is self.Step.WAIT_ACK or not self.items:

@@ -90,6 +90,23 @@ class VehicleState:
     status_texts: deque = field(default_factory=lambda: deque(maxlen=200))
     capabilities: int = None
     flight_sw_version: int = None
+    # "off" (unsigned heartbeats), "signed" (signed, no key here to check them) or
+    # "verified" (signed and checked with our key): from the last HEARTBEAT
+    signing: str = "off"
+    sensors_enabled: int = None          # SYS_STATUS MAV_SYS_STATUS_SENSOR bits
+    sensors_healthy: int = None
+
+    @property
+    def in_failsafe(self):
+        """True while the vehicle reports MAV_STATE_CRITICAL or EMERGENCY (a failsafe acts)."""
+        return self.system_status in (mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY)
+
+    @property
+    def fence_breached(self):
+        """True while SYS_STATUS has the geofence enabled and unhealthy (outside the fence)."""
+        bit = mavlink.MAV_SYS_STATUS_GEOFENCE
+        return bool(self.sensors_enabled is not None and self.sensors_enabled & bit
+                    and not self.sensors_healthy & bit)
 
     @property
     def has_home(self):
@@ -157,6 +174,13 @@ class TelemetryClient:
         s.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
         s.system_status = msg.system_status
         s.last_heartbeat = self.channel.now()
+        buf = msg.get_msgbuf()
+        if len(buf) >= 25 and buf[0] == 0xFD and buf[2] & mavlink.MAVLINK_IFLAG_SIGNED:
+            signing = getattr(getattr(self.channel, "hub", None), "signing", None)
+            # with a key loaded, only verified frames get this far (the framer checks)
+            s.signing = "verified" if signing is not None and signing.enabled else "signed"
+        else:
+            s.signing = "off"
         if msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             s.mode = mode_name(msg.type, msg.custom_mode)
         else:
@@ -183,6 +207,8 @@ class TelemetryClient:
 
     def _sys_status(self, msg):
         s = self.state
+        s.sensors_enabled, s.sensors_healthy = msg.onboard_control_sensors_enabled, \
+            msg.onboard_control_sensors_health
         if msg.voltage_battery != 65535:
             s.battery_voltage = msg.voltage_battery * 1e-3
         if msg.current_battery >= 0:

@@ -182,14 +182,18 @@ def verify_design(plant, controller, spec, reduced=None):
                      bool(pm >= spec.phase_margin_min),
                      f"phase margin (deg); crossover {wc:.4g} rad/s", ">="))
     if spec.dt:
-        Kd = discretize_controller(K, spec.dt, prewarp)
+        # the margins at the on-board rate are those of what runs there: the exported
+        # (reduced) controller; the full order never runs discretely and its fast poles,
+        # which reduction removes, would map badly under Tustin
+        exported = ct.ss(reduced) if reduced is not None else K
+        Kd = discretize_controller(exported, spec.dt, prewarp)
         Pd = discretize_plant(P, spec.dt)
         gmd, pmd = _margins(ct.series(Kd, Pd))
         out.append(Check("discrete_phase_margin", pmd, spec.phase_margin_min,
-                         bool(pmd >= spec.phase_margin_min), f"deg at dt = {spec.dt:g} s", ">="))
+                         bool(pmd >= spec.phase_margin_min),
+                         f"deg at dt = {spec.dt:g} s (exported controller)", ">="))
         out.append(Check("discrete_gain_margin", gmd, spec.gain_margin_min,
                          gmd >= spec.gain_margin_min, "factor", ">="))
-        exported = ct.ss(reduced) if reduced is not None else K
         kpoles = ct.poles(exported)
         m = float(np.max(np.abs(kpoles)) * spec.dt) if kpoles.size else 0.0
         out.append(Check("controller_pole_dt", m, spec.pole_dt_max, m <= spec.pole_dt_max,

@@ -14,7 +14,8 @@ import numpy as np
 from sim.errors import SimConfigError
 from sim.rigid_body import N_RIGID
 
-__all__ = ["NormalStream", "SampleClock", "rigid_state", "body_to_ned_matrix", "TIME_EPS"]
+__all__ = ["NormalStream", "SampleClock", "GaussMarkov", "gauss_markov_coefficients", "extra_stream",
+           "rigid_state", "body_to_ned_matrix", "TIME_EPS"]
 
 TIME_EPS = 1e-9  # s: absorbs rounding in accumulated simulation time
 
@@ -76,3 +77,62 @@ def body_to_ned_matrix(qw: float, qx: float, qy: float, qz: float) -> tuple:
         (2.0 * (qx * qy + qw * qz), qw * qw - qx * qx + qy * qy - qz * qz, 2.0 * (qy * qz - qw * qx)),
         (2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), qw * qw - qx * qx - qy * qy + qz * qz),
     )
+
+
+def gauss_markov_coefficients(sigma: float, tau: float, dt: float) -> tuple[float, float]:
+    """``(a, k)`` of the exact discretisation ``x ← a·x + k·w``, ``w ~ N(0, 1)``.
+
+    A first-order Gauss–Markov process with stationary standard deviation
+    ``sigma`` and correlation time ``tau`` sampled every ``dt``: ``a = e^{−dt/τ}``,
+    ``k = σ√(1 − a²)`` keeps the variance at ``σ²`` whatever the step. ``tau <= 0``
+    gives white noise (``a = 0``, ``k = σ``).
+    """
+    if tau <= 0.0:
+        return 0.0, sigma
+    a = math.exp(-dt / tau)
+    return a, sigma * math.sqrt(max(0.0, 1.0 - a * a))
+
+
+class GaussMarkov:
+    """``n`` independent first-order Gauss–Markov processes (coloured noise), plain floats.
+
+    Parameters
+    ----------
+    sigma : float
+        Stationary standard deviation.
+    tau : float
+        Correlation time (s); the spectrum is flat below ``1/(2πτ)`` Hz and falls
+        at 20 dB/decade above it, unlike white noise that a Kalman filter assumes.
+    stream : NormalStream
+        Where the driving normals come from.
+    n : int
+        Number of axes.
+    """
+
+    def __init__(self, sigma: float, tau: float, stream: "NormalStream", n: int = 3):
+        self.sigma, self.tau = sigma, tau
+        self._stream = stream
+        # Start in the stationary distribution so there is no turn-on transient.
+        self.value = [sigma * stream.next() for _ in range(n)]
+        self._dt = None
+        self._a = self._k = 0.0
+
+    def step(self, dt: float) -> list[float]:
+        """Advance by ``dt`` seconds and return the new values."""
+        if dt != self._dt:
+            self._dt = dt
+            self._a, self._k = gauss_markov_coefficients(self.sigma, self.tau, dt)
+        a, k, z, v = self._a, self._k, self._stream.next, self.value
+        for i in range(len(v)):
+            v[i] = a * v[i] + k * z()
+        return v
+
+
+def extra_stream(primary: NormalStream) -> NormalStream:
+    """An independent stream for optional error sources, leaving ``primary`` untouched.
+
+    The realism options (coloured noise, vibration phases, multipath, …) draw from
+    here, so with every option at its default a seed gives exactly the samples it
+    gave before the options existed.
+    """
+    return NormalStream(primary.rng.bit_generator.jumped())

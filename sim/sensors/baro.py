@@ -13,7 +13,7 @@ from typing import Any
 
 from sim.geodesy import DEFAULT_HOME
 from sim.rigid_body import PD
-from sim.sensors._common import NormalStream, SampleClock, rigid_state
+from sim.sensors._common import GaussMarkov, NormalStream, SampleClock, extra_stream, rigid_state
 from sim.validation import bounded, check_positive, validate_params
 
 __all__ = [
@@ -72,6 +72,11 @@ class BaroConfig:
         Altitude drift random walk (m/√s): temperature and weather changes.
     offset : float
         Constant altitude offset (m).
+    colored_sigma : float
+        Stationary 1σ of a Gauss–Markov altitude error (m): pressure disturbances
+        of rotor downwash and gusts, correlated over ``colored_tau``; 0 = off.
+    colored_tau : float
+        Its correlation time (s), > 0.
     """
 
     rate: float = bounded(50.0, 0.0, 1.0e4)
@@ -79,10 +84,13 @@ class BaroConfig:
     pressure_noise: float = bounded(1.0, 0.0, 1000.0)
     drift_random_walk: float = bounded(0.005, 0.0, 10.0)
     offset: float = bounded(0.0, -1000.0, 1000.0)
+    colored_sigma: float = bounded(0.0, 0.0, 100.0)
+    colored_tau: float = bounded(2.0, 0.0, 1.0e5)
 
     def __post_init__(self):
         validate_params(self)
         check_positive("rate", self.rate)
+        check_positive("colored_tau", self.colored_tau)
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,6 +130,9 @@ class Baro:
         self._clock = SampleClock(self.config.rate)
         self.drift = 0.0
         self._last: BaroReading | None = None
+        c = self.config
+        self._coloured = GaussMarkov(c.colored_sigma, c.colored_tau, extra_stream(self._noise), n=1) \
+            if c.colored_sigma > 0.0 else None
 
     def read(self, time: float, state: Any) -> BaroReading:
         """Reading at ``time`` (s); the held sample between samples."""
@@ -129,6 +140,8 @@ class Baro:
             return self._last
         c, z = self.config, self._noise.next
         alt = c.origin_altitude - rigid_state(state)[PD] + c.offset + self.drift
+        if self._coloured is not None:
+            alt += self._coloured.step(self._clock.period)[0]
         pressure = isa_pressure(alt) + c.pressure_noise * z()
         self.drift += c.drift_random_walk * math.sqrt(self._clock.period) * z()
         self._last = BaroReading(time, pressure, isa_temperature(alt), pressure_altitude(pressure))

@@ -6,6 +6,16 @@ acceleration taken from the state derivative. Resting level it reads
 ``(0, 0, −g)``. Each axis adds white noise (given as a density), a turn-on bias
 and a bias random walk, then saturates at the sensor range. The IMU samples at
 ``rate`` and holds its last sample between samples.
+
+Options for realism beyond the white-noise model a Kalman filter assumes (all
+off by default):
+
+* coloured noise: a first-order Gauss–Markov term per axis (``*_colored_sigma``,
+  ``*_colored_tau``), e.g. thermal or flexible-mount errors correlated over seconds;
+* bias drift: a deterministic bias ramp (``*_bias_drift``, per axis per second),
+  as a sensor warming up after power-on;
+* vibration: sinusoids at ``vibration_frequency`` (the main rotor, 25 Hz at
+  1500 rpm, by default) with per-axis amplitudes, plus optional harmonics.
 """
 
 from __future__ import annotations
@@ -16,10 +26,12 @@ from typing import Any
 
 from sim.errors import SimConfigError
 from sim.rigid_body import GRAVITY, P, QW, U
-from sim.sensors._common import NormalStream, SampleClock, body_to_ned_matrix, rigid_state
+from sim.sensors._common import (
+    GaussMarkov, NormalStream, SampleClock, body_to_ned_matrix, extra_stream, rigid_state,
+)
 from sim.validation import bounded, check_positive, validate_params
 
-__all__ = ["ImuConfig", "ImuReading", "Imu"]
+__all__ = ["ImuConfig", "ImuReading", "Imu", "vibration_waveform"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +59,19 @@ class ImuConfig:
     position_body : tuple of 3 floats
         Sensor position relative to the centre of mass, body axes (m); adds
         the ``ω̇ × r + ω × (ω × r)`` terms to the specific force.
+    gyro_colored_sigma, accel_colored_sigma : float
+        Stationary 1σ of the Gauss–Markov (coloured) noise (rad/s, m/s²); 0 = off.
+    gyro_colored_tau, accel_colored_tau : float
+        Its correlation time (s), > 0.
+    gyro_bias_drift, accel_bias_drift : tuple of 3 floats
+        Deterministic bias ramp per axis (rad/s², m/s³).
+    vibration_frequency : float
+        Fundamental vibration frequency (Hz): 25 Hz = a main rotor at 1500 rpm.
+    vibration_accel, vibration_gyro : tuple of 3 floats
+        Vibration amplitude per axis (m/s², rad/s); zeros = off.
+    vibration_harmonics : tuple of floats
+        Relative amplitudes of the 2nd, 3rd, … harmonics (a 2-blade rotor's 2/rev is
+        typically the strongest); empty = the fundamental only.
     """
 
     rate: float = bounded(400.0, 0.0, 1.0e5)
@@ -59,13 +84,26 @@ class ImuConfig:
     gyro_range: float = bounded(math.radians(2000.0), 0.0, 1.0e3)
     accel_range: float = bounded(16.0 * 9.80665, 0.0, 1.0e4)
     position_body: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -100.0, 100.0)
+    gyro_colored_sigma: float = bounded(0.0, 0.0, 1.0)
+    gyro_colored_tau: float = bounded(1.0, 0.0, 1.0e5)
+    accel_colored_sigma: float = bounded(0.0, 0.0, 10.0)
+    accel_colored_tau: float = bounded(1.0, 0.0, 1.0e5)
+    gyro_bias_drift: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -1.0, 1.0)
+    accel_bias_drift: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -10.0, 10.0)
+    vibration_frequency: float = bounded(25.0, 0.0, 1.0e4)
+    vibration_accel: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), 0.0, 100.0)
+    vibration_gyro: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), 0.0, 10.0)
+    vibration_harmonics: tuple[float, ...] = bounded((), 0.0, 10.0)
 
     def __post_init__(self):
         validate_params(self)
-        for name in ("rate", "gyro_range", "accel_range"):
+        for name in ("rate", "gyro_range", "accel_range", "gyro_colored_tau", "accel_colored_tau",
+                     "vibration_frequency"):
             check_positive(name, getattr(self, name))
-        if len(self.position_body) != 3:
-            raise SimConfigError("position_body", f"expected 3 values, got {len(self.position_body)}")
+        for name in ("position_body", "gyro_bias_drift", "accel_bias_drift", "vibration_accel",
+                     "vibration_gyro"):
+            if len(getattr(self, name)) != 3:
+                raise SimConfigError(name, f"expected 3 values, got {len(getattr(self, name))}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +142,15 @@ class Imu:
         self.gyro_bias = [c.gyro_bias_sigma * z() for _ in range(3)]
         self.accel_bias = [c.accel_bias_sigma * z() for _ in range(3)]
         self._last: ImuReading | None = None
+        extra = extra_stream(self._noise)
+        self._gyro_gm = GaussMarkov(c.gyro_colored_sigma, c.gyro_colored_tau, extra) \
+            if c.gyro_colored_sigma > 0.0 else None
+        self._accel_gm = GaussMarkov(c.accel_colored_sigma, c.accel_colored_tau, extra) \
+            if c.accel_colored_sigma > 0.0 else None
+        self._vibrating = any(c.vibration_accel) or any(c.vibration_gyro)
+        # Random but fixed phases per axis: the axes do not vibrate in lockstep.
+        self._phases = [2.0 * math.pi * extra.rng.random() for _ in range(6)] if self._vibrating else []
+        self._drifting = any(c.gyro_bias_drift) or any(c.accel_bias_drift)
 
     def read(self, time: float, state: Any, state_dot: Any) -> ImuReading:
         """Reading at ``time`` (s) from the true state and its time derivative.
@@ -134,8 +181,12 @@ class Imu:
         sa = c.accel_noise_density / math.sqrt(period)
         gb, ab = self.gyro_bias, self.accel_bias
         gr, ar = c.gyro_range, c.accel_range
-        gyro = tuple(_clip(x + gb[i] + sg * z(), gr) for i, x in enumerate((p, q, r)))
-        accel = tuple(_clip(x + ab[i] + sa * z(), ar) for i, x in enumerate((fx, fy, fz)))
+        gyro = [x + gb[i] + sg * z() for i, x in enumerate((p, q, r))]
+        accel = [x + ab[i] + sa * z() for i, x in enumerate((fx, fy, fz))]
+        if self._gyro_gm is not None or self._accel_gm is not None or self._vibrating or self._drifting:
+            self._add_realism(time, period, gyro, accel)
+        gyro = tuple(_clip(x, gr) for x in gyro)
+        accel = tuple(_clip(x, ar) for x in accel)
         # Bias random walk over one sample period, for the next sample.
         kg = c.gyro_bias_random_walk * math.sqrt(period)
         ka = c.accel_bias_random_walk * math.sqrt(period)
@@ -144,6 +195,34 @@ class Imu:
             ab[i] += ka * z()
         self._last = ImuReading(time, gyro, accel)
         return self._last
+
+    def _add_realism(self, time: float, period: float, gyro: list, accel: list) -> None:
+        """Add the optional coloured noise, bias ramp and vibration in place."""
+        c = self.config
+        if self._gyro_gm is not None:
+            for i, v in enumerate(self._gyro_gm.step(period)):
+                gyro[i] += v
+        if self._accel_gm is not None:
+            for i, v in enumerate(self._accel_gm.step(period)):
+                accel[i] += v
+        if self._drifting:
+            for i in range(3):
+                gyro[i] += c.gyro_bias_drift[i] * time
+                accel[i] += c.accel_bias_drift[i] * time
+        if self._vibrating:
+            w = 2.0 * math.pi * c.vibration_frequency * time
+            ph = self._phases
+            for i in range(3):
+                accel[i] += c.vibration_accel[i] * vibration_waveform(w + ph[i], c.vibration_harmonics)
+                gyro[i] += c.vibration_gyro[i] * vibration_waveform(w + ph[3 + i], c.vibration_harmonics)
+
+
+def vibration_waveform(phase: float, harmonics: tuple[float, ...] = ()) -> float:
+    """``sin φ + Σ h_k sin((k+2) φ)``: a periodic vibration with its harmonics."""
+    v = math.sin(phase)
+    for k, h in enumerate(harmonics):
+        v += h * math.sin((k + 2) * phase)
+    return v
 
 
 def _clip(x: float, limit: float) -> float:

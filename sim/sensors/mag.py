@@ -3,6 +3,12 @@
 The earth field comes from declination ``D``, inclination ``I`` (dip, positive
 down) and intensity ``F``: ``B_ned = F (cos I cos D, cos I sin D, sin I)``. The
 sensor adds a constant hard-iron offset and white noise.
+
+Disturbance options (off by default): a hard-iron offset that ramps from
+``hard_iron_ramp_start`` at ``hard_iron_rate`` (T/s, e.g. a motor or battery
+current warming up or a tool left near the compass), and a local anomaly (a
+buried pipe, a steel roof) whose field ``anomaly_field`` (NED, T) at
+``anomaly_position`` fades as ``exp(−(r/R)²)`` with distance ``r``.
 """
 
 from __future__ import annotations
@@ -12,11 +18,11 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 from sim.errors import SimConfigError
-from sim.rigid_body import QW
+from sim.rigid_body import PN, QW
 from sim.sensors._common import NormalStream, SampleClock, body_to_ned_matrix, rigid_state
 from sim.validation import bounded, check_positive, validate_params
 
-__all__ = ["MagConfig", "MagReading", "Mag", "earth_field_ned", "heading_from_field"]
+__all__ = ["MagConfig", "MagReading", "Mag", "earth_field_ned", "anomaly_field_ned", "heading_from_field"]
 
 
 @dataclass(frozen=True)
@@ -37,6 +43,16 @@ class MagConfig:
         White noise per axis, 1σ (T).
     hard_iron : tuple of 3 floats
         Constant offset in body axes (T).
+    hard_iron_rate : tuple of 3 floats
+        Ramp of the offset, body axes (T/s), from ``hard_iron_ramp_start``.
+    hard_iron_ramp_start : float
+        When the ramp starts (s).
+    anomaly_position : tuple of 3 floats
+        Centre of a local anomaly, NED (m).
+    anomaly_field : tuple of 3 floats
+        Its field at the centre, NED (T); zeros = no anomaly.
+    anomaly_radius : float
+        Its 1/e radius R (m), > 0.
     """
 
     rate: float = bounded(100.0, 0.0, 1.0e4)
@@ -45,13 +61,20 @@ class MagConfig:
     intensity: float = bounded(48.0e-6, 0.0, 1.0e-3)
     noise: float = bounded(3.0e-7, 0.0, 1.0e-3)
     hard_iron: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -1.0e-3, 1.0e-3)
+    hard_iron_rate: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -1.0e-4, 1.0e-4)
+    hard_iron_ramp_start: float = bounded(0.0, 0.0, 1.0e7)
+    anomaly_position: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -1.0e6, 1.0e6)
+    anomaly_field: tuple[float, float, float] = bounded((0.0, 0.0, 0.0), -1.0e-3, 1.0e-3)
+    anomaly_radius: float = bounded(10.0, 0.0, 1.0e5)
 
     def __post_init__(self):
         validate_params(self)
         check_positive("rate", self.rate)
         check_positive("intensity", self.intensity)
-        if len(self.hard_iron) != 3:
-            raise SimConfigError("hard_iron", f"expected 3 values, got {len(self.hard_iron)}")
+        check_positive("anomaly_radius", self.anomaly_radius)
+        for name in ("hard_iron", "hard_iron_rate", "anomaly_position", "anomaly_field"):
+            if len(getattr(self, name)) != 3:
+                raise SimConfigError(name, f"expected 3 values, got {len(getattr(self, name))}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +97,15 @@ def earth_field_ned(declination: float, inclination: float, intensity: float) ->
     """Earth's magnetic field in NED (T) from declination, inclination (rad) and intensity (T)."""
     h = intensity * math.cos(inclination)
     return (h * math.cos(declination), h * math.sin(declination), intensity * math.sin(inclination))
+
+
+def anomaly_field_ned(config: MagConfig, position_ned: Sequence[float]) -> tuple[float, float, float]:
+    """The local anomaly's field (NED, T) at ``position_ned`` (m): Gaussian fall-off."""
+    p, c = position_ned, config.anomaly_position
+    r2 = (p[0] - c[0]) ** 2 + (p[1] - c[1]) ** 2 + (p[2] - c[2]) ** 2
+    k = math.exp(-r2 / (config.anomaly_radius * config.anomaly_radius))
+    f = config.anomaly_field
+    return f[0] * k, f[1] * k, f[2] * k
 
 
 def heading_from_field(field_body: Sequence[float], roll: float = 0.0, pitch: float = 0.0,
@@ -118,6 +150,12 @@ class Mag:
         rot = body_to_ned_matrix(s[QW], s[QW + 1], s[QW + 2], s[QW + 3])
         bn, be, bd = self.field_ned
         hi = c.hard_iron
+        if any(c.hard_iron_rate) and time > c.hard_iron_ramp_start:
+            ramp = time - c.hard_iron_ramp_start
+            hi = tuple(h + rate * ramp for h, rate in zip(hi, c.hard_iron_rate))
+        if any(c.anomaly_field):
+            an, ae, ad = anomaly_field_ned(c, (s[PN], s[PN + 1], s[PN + 2]))
+            bn, be, bd = bn + an, be + ae, bd + ad
         # Body field = Rᵀ B_ned (columns of R).
         field = tuple(rot[0][i] * bn + rot[1][i] * be + rot[2][i] * bd + hi[i] + c.noise * z() for i in range(3))
         self._last = MagReading(time, field)

@@ -5,6 +5,16 @@ module runs the cascade of :mod:`heli_position` and :mod:`heli_attitude` and
 keeps the resulting stick outputs. On the ground the outer loops and
 integrators are relaxed and the collective held at ``H_COL_LAND_MIN``, so
 nothing winds up before take-off.
+
+State-space angle loops (:mod:`statespace`, parameters ``SSH_*``): with a
+committed controller, each axis ``SSH_ENABLE`` selects (bit 0 roll, bit 1
+pitch; one SISO controller, a state per axis) replaces the angle loop's P term.
+Input: the angle error (demand − estimate, rad); output: the Euler-rate demand
+(rad/s), within ``±ATC_RATE_R_MAX``/``±ATC_RATE_P_MAX`` and ``SSH_UMIN…UMAX``,
+which the rate PIDs then fly (cyclic). It is handed to
+:class:`~heli_attitude.HeliAttitudeControl` as the angle whose P term gives that
+rate, so the kinematics, limits and rate loops are the ones the default flies.
+On the ground (relaxed loops) the default angle loop flies.
 """
 
 from __future__ import annotations
@@ -13,12 +23,17 @@ import math
 
 from autopilot.flight.control.heli_attitude import HeliAttitudeControl
 from autopilot.flight.control.heli_position import HeliPositionControl
+from autopilot.flight.control.statespace import StateSpaceSlot, ssc_params
 from autopilot.flight.control.wpnav import TrackFollower
 from autopilot.flight.estimator.base import NavState
 from autopilot.flight.vecmath import wrap_pi
 from autopilot.params import ParamStore
 
-__all__ = ["HeliPilot"]
+__all__ = ["HeliPilot", "HELI_SSC_PARAMS"]
+
+HELI_SSC_PARAMS = ssc_params("SSH_", "angle loops (angle error rad -> rate demand rad/s); bitmask",
+                             "rad", "rad/s", {0: "roll", 1: "pitch"}, 0, bitmask=True,
+                             out_limit=10.0, grd_err=0.5)
 
 
 class HeliPilot:
@@ -42,9 +57,29 @@ class HeliPilot:
         self.nav_roll = 0.0
         self.nav_pitch = 0.0
         self.accel_target = (0.0, 0.0, 0.0)  # NED demand of the last position step (logged)
+        self.ssc = StateSpaceSlot(params, "SSH_", ("roll", "pitch"), bitmask=True)
+
+    def _angles(self, nav: NavState, roll: float, pitch: float, dt: float,
+                relax: bool = False) -> tuple[float, float]:
+        """Roll and pitch for the attitude controller: the slot's rate demands, where it flies."""
+        if relax or self.ssc.active is None:
+            self.ssc.disengage()
+            return roll, pitch
+        out = []
+        for axis, demand, angle, gain, limit in (
+                ("roll", roll, nav.roll, "ATC_ANG_RLL_P", "ATC_RATE_R_MAX"),
+                ("pitch", pitch, nav.pitch, "ATC_ANG_PIT_P", "ATC_RATE_P_MAX")):
+            kp = self.params.get(gain)
+            lim = math.radians(self.params.get(limit))
+            error = demand - angle
+            current = min(lim, max(-lim, kp * error))  # the default angle loop's rate demand
+            rate = self.ssc.step(axis, error, current, dt, -lim, lim)
+            out.append(demand if rate is None else angle + rate / kp)
+        return out[0], out[1]
 
     def reset(self) -> None:
         """Forget integrators and the held heading (e.g. after landing)."""
+        self.ssc.disengage()
         self.attitude.reset()
         self.position.reset_xy()
         self.position.reset_z()
@@ -60,6 +95,7 @@ class HeliPilot:
     def idle(self, nav: NavState) -> None:
         """Landed or disarmed: level cyclic, low collective, integrators held at zero."""
         trim = self.attitude.trim
+        self.ssc.disengage()
         self.attitude.reset()
         self.position.reset_xy()
         self.position.reset_z()
@@ -99,6 +135,7 @@ class HeliPilot:
                 mixer[("roll", "pitch", "collective", "yaw").index(channel)] = value
         heading = self._yaw(nav, yaw)
         self.nav_roll, self.nav_pitch = roll, pitch
+        roll, pitch = self._angles(nav, roll, pitch, dt, relax=on_ground)
         lat, lon, ped = self.attitude.update(nav, roll, pitch, dt, yaw=heading, yaw_rate=yaw_rate,
                                              relax=on_ground, rate_offset=tuple(rates))
         col = out.collective
@@ -123,7 +160,7 @@ class HeliPilot:
                                        climb_rate=0.0 if climb_rate is None else climb_rate, relax_xy=True)
             collective = out.collective
         self.nav_roll, self.nav_pitch = roll, pitch
-        lat, lon, ped = self.attitude.update(nav, roll, pitch, dt, yaw=heading)
+        lat, lon, ped = self.attitude.update(nav, *self._angles(nav, roll, pitch, dt), dt, yaw=heading)
         self.outputs = (lat, lon, collective, ped)
 
     def hold_altitude(self, nav: NavState, dt: float, down: float) -> None:
@@ -132,7 +169,7 @@ class HeliPilot:
         out = self.position.update(nav, dt, (nav.position_ned[0], nav.position_ned[1], down),
                                    relax_xy=True)
         self.nav_roll = self.nav_pitch = 0.0
-        lat, lon, ped = self.attitude.update(nav, 0.0, 0.0, dt, yaw=heading)
+        lat, lon, ped = self.attitude.update(nav, *self._angles(nav, 0.0, 0.0, dt), dt, yaw=heading)
         self.outputs = (lat, lon, out.collective, ped)
 
     # -- what the flight controller asks of any pilot ------------------

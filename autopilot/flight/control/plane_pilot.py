@@ -7,6 +7,18 @@ bank and pitch into surface deflections, which are normalised here for the
 :class:`~autopilot.hal.ActuatorCommand` (positive aileron rolls right, positive
 elevator pitches nose up, positive rudder yaws right).
 
+State-space altitude loop (:mod:`statespace`, parameters ``SSC_*``): once a
+controller is committed and ``SSC_ENABLE`` is 1, :meth:`PlanePilot.fly` takes
+the pitch demand from it instead of TECS. Its input is the height error (m):
+the TECS-shaped height reference (:class:`~statespace.HeightReference`, the
+same reference TECS tracks) plus the SID axis-23 offset, minus the height; its
+output is the pitch demand (rad) for the attitude loop, within
+``TECS_PITCH_MIN…TECS_PITCH_MAX``; throttle comes from TECS's autothrottle,
+which then holds the airspeed only (the airspeed is held separately, as in the
+paper's architecture). The landing approach (a ``spdweight`` override) and the
+take-off climb always fly TECS. The axis-23 offset is added after the shaping
+here, so a sweep reaches the loop unfiltered.
+
 On the runway (below ``GROUND_STEER_ALT``) the rudder, which also turns the
 nose wheel, comes from the ground steering controller (:mod:`plane_steer`)
 instead of the yaw damper.
@@ -26,12 +38,14 @@ from autopilot.flight.control.plane_attitude import (
     PLANE_ATTITUDE_PARAMS, PlaneAttitudeControl, SurfaceDemand, speed_scaler,
 )
 from autopilot.flight.control.plane_steer import STEER_PARAMS, GroundSteer
+from autopilot.flight.control.statespace import HeightReference, StateSpaceSlot, ssc_params
 from autopilot.flight.control.tecs import TECS_PARAMS, Tecs, TecsOutput
 from autopilot.flight.estimator.base import NavState
 from autopilot.flight.paramsets import BoundParams
 from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
 
-__all__ = ["PlaneNavParams", "PLANE_NAV_PARAMS", "PLANE_PARAMS", "PlanePilot", "TakeoffParams",
+__all__ = ["PlaneNavParams", "PLANE_NAV_PARAMS", "PLANE_PARAMS", "PLANE_SSC_PARAMS", "PlanePilot",
+           "TakeoffParams",
            "PlaneLandParams"]
 
 
@@ -170,7 +184,12 @@ PLANE_NAV_PARAMS = (
     ),
 )
 
-PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *STEER_PARAMS, *PLANE_NAV_PARAMS)
+PLANE_SSC_PARAMS = ssc_params("SSC_", "altitude loop (height error m -> pitch demand rad)", "m", "rad",
+                              {0: "off", 1: "altitude loop"}, 1, bitmask=False, out_limit=1.0,
+                              grd_err=25.0)
+
+PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *STEER_PARAMS, *PLANE_NAV_PARAMS,
+                PLANE_SSC_PARAMS)
 
 
 class PlanePilot:
@@ -205,6 +224,11 @@ class PlanePilot:
         self.last_l1: L1Output | None = None
         self.last_tecs: TecsOutput | None = None
         self._engaged = False
+        # state-space altitude loop: the slot, its reference and whether it flew the last step
+        self.ssc = StateSpaceSlot(params, "SSC_", ("altitude",))
+        self.height_ref = HeightReference()
+        self.ssc_flying = False
+        self._tecs_ticked = False  # TECS's height reference is current (it flew the last step)
 
     # -- speeds ------------------------------------------------------------
     @property
@@ -256,6 +280,39 @@ class PlanePilot:
             throttle = self.outputs[2]
             self.tecs.reset(nav, throttle=throttle)
             self._engaged = True
+            self._tecs_ticked = False
+            self.ssc_flying = False
+            self.ssc.disengage()
+
+    def _leave_ssc(self, nav: NavState) -> None:
+        """TECS takes the pitch back, restarted from the vehicle's state (no bump)."""
+        if self.ssc_flying:
+            self.ssc_flying = False
+            self.ssc.disengage()
+            self.tecs.reset(nav, throttle=self.outputs[2])
+
+    def _ssc_step(self, nav: NavState, dt: float, demand: float, airspeed: float,
+                  max_climb_rate: float | None) -> tuple[float, TecsOutput] | None:
+        """Pitch from the state-space slot and autothrottle, or None when TECS must fly."""
+        p = self.tecs.params
+        h = -nav.position_ned[2]
+        if not self.ssc_flying:
+            last = self.tecs.last
+            if self._tecs_ticked and last is not None:
+                self.height_ref.reset(last.height_demand, last.climb_rate_demand)
+            else:
+                self.height_ref.reset(h, -nav.velocity_ned[2])
+        climb_max = p.clmb_max if max_climb_rate is None else min(p.clmb_max, max(0.1, max_climb_rate))
+        ref = self.height_ref.update(demand, dt, p.hdem_tconst, climb_max, p.sink_max, p.vert_acc)
+        error = ref + self.height_offset - h
+        pitch = self.ssc.step("altitude", error, self.nav_pitch, dt, math.radians(p.pitch_min),
+                              math.radians(p.pitch_max))
+        if pitch is None:
+            return None
+        self.ssc_flying = True
+        self._tecs_ticked = False
+        energy = self.tecs.update_autothrottle(nav, airspeed, dt)
+        return pitch, energy
 
     def idle(self, nav: NavState) -> None:
         self.manual(nav)
@@ -263,6 +320,7 @@ class PlanePilot:
     def manual(self, nav: NavState) -> None:
         """Neutral sticks: surfaces at trim, throttle at cruise (no RC transmitter)."""
         self._engaged = False
+        self._tecs_ticked = False
         self.attitude.reset(self.trim_surfaces(), airspeed=nav.airspeed)
         self.nav_roll, self.nav_pitch = nav.roll, nav.pitch
         self.outputs = (0.0, self.elevator_trim(), self.tecs.params.thr_cruise, 0.0)
@@ -281,6 +339,7 @@ class PlanePilot:
         pitch loop restarts from it, so the hand-over is bumpless.
         """
         self._engaged = False
+        self._tecs_ticked = False
         self.nav_roll, self.nav_pitch = bank, pitch
         surf = self.attitude.update(nav, bank, pitch, dt)
         self._set(surf, throttle)
@@ -302,8 +361,10 @@ class PlanePilot:
         climb (pitch), and the speed is kept from bleeding off by TECS.
         """
         self._engage(nav)
+        self._leave_ssc(nav)
         energy = self.tecs.update(nav, height, self.cruise_speed, dt)
         self.last_tecs = energy
+        self._tecs_ticked = True
         pitch = max(energy.pitch, min_pitch)
         self.nav_roll, self.nav_pitch = bank, pitch
         self._set(self.attitude.update(nav, bank, pitch, dt), throttle)
@@ -316,14 +377,25 @@ class PlanePilot:
             spdweight: float | None = None) -> None:
         """Bank from guidance, pitch and throttle from TECS for ``height`` (m above the origin).
 
-        ``spdweight`` overrides ``TECS_SPDWEIGHT`` for this step (landing approach).
+        ``spdweight`` overrides ``TECS_SPDWEIGHT`` for this step (landing approach). With a
+        committed ``SSC_*`` controller the pitch comes from it (see the module docstring).
         """
         self._engage(nav)
-        energy = self.tecs.update(nav, height + self.height_offset, airspeed or self.cruise_speed, dt,
-                                  max_climb_rate=max_climb_rate, spdweight=spdweight)
+        speed = airspeed or self.cruise_speed
+        result = None
+        if spdweight is None and self.ssc.flies("altitude"):
+            result = self._ssc_step(nav, dt, height, speed, max_climb_rate)
+        if result is None:
+            self._leave_ssc(nav)
+            energy = self.tecs.update(nav, height + self.height_offset, speed, dt,
+                                      max_climb_rate=max_climb_rate, spdweight=spdweight)
+            self._tecs_ticked = True
+            pitch = energy.pitch
+        else:
+            pitch, energy = result
         self.last_tecs = energy
-        self.nav_roll, self.nav_pitch = bank, energy.pitch
-        self._set(self.attitude.update(nav, bank, energy.pitch, dt), energy.throttle)
+        self.nav_roll, self.nav_pitch = bank, pitch
+        self._set(self.attitude.update(nav, bank, pitch, dt), energy.throttle)
 
     def fly_track(self, nav: NavState, dt: float, prev_wp, next_wp, height: float,
                   airspeed: float | None = None, spdweight: float | None = None) -> L1Output:

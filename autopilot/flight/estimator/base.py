@@ -8,7 +8,15 @@ from typing import Protocol
 from autopilot.flight.geo import GeoReference
 from autopilot.hal import SensorFrame
 
-__all__ = ["NavState", "Estimator", "Health"]
+__all__ = ["NavState", "Estimator", "Health", "EstimatorReport", "EKF_FLAGS", "flags_from_health"]
+
+# EKF_STATUS_FLAGS bits (MAVLink common; the flight code does not import pymavlink).
+EKF_FLAGS = {
+    "attitude": 1, "velocity_horiz": 2, "velocity_vert": 4, "pos_horiz_rel": 8,
+    "pos_horiz_abs": 16, "pos_vert_abs": 32, "pos_vert_agl": 64, "const_pos_mode": 128,
+    "pred_pos_horiz_rel": 256, "pred_pos_horiz_abs": 512, "uninitialized": 1024,
+    "gps_glitching": 32768,
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -26,6 +34,49 @@ class Health:
     @property
     def ok(self) -> bool:
         return self.attitude and self.position
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorReport:
+    """What EKF_STATUS_REPORT carries, plus the filter's own standard deviations.
+
+    The ``*_ratio`` fields are innovation test ratios as ArduPilot reports them:
+    the normalised innovation over its gate, √(y² / (gate² S)); below 0.5 is
+    good, above 1 the measurement was rejected. The ``*_sd`` fields are the
+    filter's 1σ (m, m/s, rad) from its covariance (0 for filters without one).
+    """
+
+    kind: str
+    flags: int
+    velocity_ratio: float = 0.0
+    pos_horiz_ratio: float = 0.0
+    pos_vert_ratio: float = 0.0
+    compass_ratio: float = 0.0
+    position_sd: float = 0.0
+    velocity_sd: float = 0.0
+    height_sd: float = 0.0
+    attitude_sd: float = 0.0
+    dead_reckoning: bool = False
+    update_us: float = 0.0
+
+
+def flags_from_health(health: Health, initialised: bool, origin_set: bool, glitching: bool) -> int:
+    """EKF_STATUS_FLAGS of a filter that knows only its :class:`Health` (no covariance)."""
+    if not initialised:
+        return EKF_FLAGS["uninitialized"]
+    flags = 0
+    if health.attitude:
+        flags |= EKF_FLAGS["attitude"]
+        if origin_set:
+            flags |= (EKF_FLAGS["velocity_horiz"] | EKF_FLAGS["velocity_vert"]
+                      | EKF_FLAGS["pos_vert_abs"] | EKF_FLAGS["pred_pos_horiz_rel"])
+        else:
+            flags |= EKF_FLAGS["const_pos_mode"]
+    if health.position:
+        flags |= EKF_FLAGS["pos_horiz_rel"] | EKF_FLAGS["pos_horiz_abs"] | EKF_FLAGS["pred_pos_horiz_abs"]
+    if glitching:
+        flags |= EKF_FLAGS["gps_glitching"]
+    return flags
 
 
 @dataclass(frozen=True, slots=True)

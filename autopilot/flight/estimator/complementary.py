@@ -24,7 +24,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from autopilot.flight.estimator.base import Health, NavState
+from autopilot.flight.estimator.base import EstimatorReport, Health, NavState, flags_from_health
 from autopilot.flight.geo import GeoReference
 from autopilot.flight.paramsets import BoundParams
 from autopilot.flight.vecmath import (
@@ -49,6 +49,8 @@ BARO_TIMEOUT = 0.5      # s without baro before GPS altitude is used for height
 GATE_RESETS = 5         # consecutive gated fixes before the filter resets to GPS
 MAX_BIAS_RATE = 0.1     # rad/s, gyro-bias estimate limit
 MAX_ACCEL_BIAS = 1.0    # m/s², accelerometer-bias estimate limit
+GPS_ACC_TIMEOUT = 0.5   # s: GPS-derived acceleration older than this falls back to ω × v
+GPS_ACC_FILTER = 0.5    # weight of a new GPS velocity difference in the acceleration estimate
 
 
 @dataclass(frozen=True)
@@ -154,7 +156,17 @@ class ComplementaryEstimator:
     def state(self) -> NavState:
         return self._state
 
+    @property
+    def report(self) -> EstimatorReport:
+        """Flags from the health, and the GPS position innovation over its gate."""
+        h = self._state.health
+        return EstimatorReport(
+            kind="complementary",
+            flags=flags_from_health(h, self._q is not None, self._origin is not None, self._gated > 0),
+            pos_horiz_ratio=self._pos_ratio)
+
     def reset(self) -> None:
+        self._pos_ratio = 0.0
         self._q: tuple[float, float, float, float] | None = None
         self._align_start = None
         self._gyro_corr = [0.0, 0.0, 0.0]  # integral term (minus the gyro bias)
@@ -177,6 +189,9 @@ class ComplementaryEstimator:
         self._tilt = (0.0, 0.0)
         self._tilt_left = 0.0
         self._last_baro_time = -math.inf
+        self._gps_acc = (0.0, 0.0, 0.0)
+        self._gps_acc_time = -math.inf
+        self._prev_fix: tuple[float, tuple[float, float, float]] | None = None
         self._state = NavState(
             time=0.0, position_ned=(0.0, 0.0, 0.0), velocity_ned=(0.0, 0.0, 0.0),
             quaternion=(1.0, 0.0, 0.0, 0.0), roll=0.0, pitch=0.0, yaw=0.0,
@@ -234,9 +249,14 @@ class ComplementaryEstimator:
         # Expected specific force: gravity plus the centripetal acceleration ω × v
         # of the current motion (steady turns), as ArduPilot's DCM compensates it.
         g = ahrs.acc_comp
-        vb = rotate_inverse(dcm, self._vel)
-        wc = (gyro[0] + self._gyro_corr[0], gyro[1] + self._gyro_corr[1], gyro[2] + self._gyro_corr[2])
-        cen = rotate(dcm, cross3(wc, vb))
+        if t - self._gps_acc_time < GPS_ACC_TIMEOUT:
+            # Linear acceleration from GPS velocity differences (as ArduPilot's DCM):
+            # a take-off roll or a speed change is not mistaken for a tilt.
+            cen = self._gps_acc
+        else:
+            vb = rotate_inverse(dcm, self._vel)
+            wc = (gyro[0] + self._gyro_corr[0], gyro[1] + self._gyro_corr[1], gyro[2] + self._gyro_corr[2])
+            cen = rotate(dcm, cross3(wc, vb))
         expected = (g * cen[0], g * cen[1], g * cen[2] - GRAVITY)
         nf, ne = norm3(f_ned), norm3(expected)
         cn = ce = cd = 0.0
@@ -313,6 +333,14 @@ class ComplementaryEstimator:
         interval = gps.time - self._last_fix_time
         self._last_fix_time = gps.time
         vel = gps.vel_ned
+        if self._prev_fix is not None and 0.0 < gps.time - self._prev_fix[0] <= 1.0:
+            dt_fix, pv = gps.time - self._prev_fix[0], self._prev_fix[1]
+            a_old, w = self._gps_acc, GPS_ACC_FILTER
+            if self._now - self._gps_acc_time > GPS_ACC_TIMEOUT:
+                w = 1.0
+            self._gps_acc = tuple((1.0 - w) * a_old[i] + w * (vel[i] - pv[i]) / dt_fix for i in range(3))
+            self._gps_acc_time = self._now
+        self._prev_fix = (gps.time, tuple(vel))
         if self._origin is None:
             self._origin = GeoReference(gps.lat_deg, gps.lon_deg, gps.alt_amsl)
             self._pos = [0.0, 0.0, 0.0]
@@ -324,6 +352,7 @@ class ComplementaryEstimator:
         ep = (fix[0] - past_p[0], fix[1] - past_p[1])
         ev = (vel[0] - past_v[0], vel[1] - past_v[1], vel[2] - past_v[2])
         inav = self._inav.value
+        self._pos_ratio = math.hypot(*ep) / inav.gate
         if math.hypot(*ep) > inav.gate:
             self._gated += 1
             if self._gated < GATE_RESETS:

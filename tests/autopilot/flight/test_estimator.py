@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from autopilot.flight import FlightController, flight_param_groups
-from autopilot.flight.estimator import ComplementaryEstimator, TruthEstimator
+from autopilot.flight.estimator import ComplementaryEstimator, ErrorStateEkf, TruthEstimator
 from autopilot.flight.geo import GeoReference
 from autopilot.flight.vecmath import euler_from_quat, wrap_pi
 from autopilot.params import ParamStore
@@ -31,8 +31,10 @@ def errors(runner, seconds, every=10):
     return np.degrees(np.array(att)), np.array(pos), np.array(vel)
 
 
-def test_default_is_the_complementary_estimator():
+def test_default_is_the_ekf_and_complementary_is_selectable():
     runner = Runner(RunnerConfig(frame="heli", links=(), lockstep=True))
+    assert isinstance(runner.flight.estimator, ErrorStateEkf)  # AHRS_EKF_TYPE 2
+    runner = Runner(RunnerConfig(frame="heli", links=(), lockstep=True, estimator="complementary"))
     assert isinstance(runner.flight.estimator, ComplementaryEstimator)
     assert runner.sense().truth is None  # truth is never passed to the default
 
