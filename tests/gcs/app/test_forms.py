@@ -112,7 +112,9 @@ def test_parameter_edit_rejects_bad_values_and_sets_good_ones(app_session):
         params = app.session.params(app.selected)
         table = screen.query_one(ParamTable)
         await wait_for(pilot, lambda: table.row_count == len(params), 5, "the table")
-        int8 = next(p for p in params.values() if p.type == mavlink.MAV_PARAM_TYPE_INT8)
+        # a plain ranged INT8 (enumerations such as AHRS_EKF_TYPE refuse value ± 1 on board)
+        int8 = params["BATT_LOW_TIMER"]
+        assert int8.type == mavlink.MAV_PARAM_TYPE_INT8
         real = next(p for p in params.values() if not is_integer_type(p.type))
         # search narrows the table
         screen.query_one("#param-search", Input).value = int8.name
