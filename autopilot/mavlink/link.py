@@ -451,6 +451,7 @@ class SerialLink(Link):
         except (serial.SerialException, ValueError, OSError) as exc:
             raise LinkOpenError(f"{name}: cannot open serial port {device}: {exc}") from None
         self._serial_errors = (serial.SerialException, OSError)
+        self._tail = b""  # the unwritten end of a frame the port took only part of
 
     def _read_chunks(self, now: float) -> Iterable[bytes]:
         try:
@@ -460,10 +461,19 @@ class SerialLink(Link):
             return []
 
     def _write_bytes(self, data: bytes, now: float) -> bool:
+        # write_timeout=0 never blocks, but the port may take only part of a frame: keep
+        # the rest and finish it first, so only whole packets are ever dropped (a cut
+        # frame would reach the ground station as garbage).
         try:
-            return self._port.write(data) == len(data)
+            if self._tail:
+                self._tail = self._tail[self._port.write(self._tail) or 0:]
+                if self._tail:
+                    return False
+            written = self._port.write(data) or 0
         except self._serial_errors:
-            return False  # write_timeout=0: a full buffer drops the packet instead of blocking
+            return False
+        self._tail = data[written:]
+        return True
 
     def close(self) -> None:
         self._port.close()

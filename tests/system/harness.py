@@ -44,6 +44,7 @@ from typing import Callable, Iterable, Sequence
 os.environ.setdefault("MAVLINK20", "1")  # pymavlink sends MAVLink 2 from its first packet
 
 from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import ardupilotmega as ardupilotmega_v20  # noqa: E402
 
 __all__ = [
     "M", "DATA", "REPO", "DEFAULT_SPEEDUP", "HOME",
@@ -52,7 +53,9 @@ __all__ = [
     "wait_ready", "PREARM_BIT",
 ]
 
-M = mavutil.mavlink
+# The MAVLink 2 dialect itself, not `mavutil.mavlink` (which follows the MAVLINK20
+# environment variable of whoever imported pymavlink first).
+M = ardupilotmega_v20
 DATA = Path(__file__).with_name("data")
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_SPEEDUP = 10.0
