@@ -54,6 +54,10 @@ def test_plane_lockstep_speed():
     cpu = time.process_time() - start_cpu
     print(f"\nlockstep plane: 60 s simulated in {wall:.2f} s wall ({cpu:.2f} s CPU) = "
           f"{60.0 / wall:.0f}x real time ({60.0 / cpu:.0f}x per CPU second)")
+    # the speed is reported, not asserted; what must hold is that the whole minute was
+    # simulated (a disarmed glide in FBWA) with a finite state
+    assert runner.time >= 61.0 - 1e-9
+    assert all(math.isfinite(v) for v in runner.true_position_ned)
 
 
 class FakeClock:

@@ -107,26 +107,30 @@ def _mutate_file(data, rng):
 
 
 def _read(kind, data, tmp_path):
+    """``"read"`` or ``"refused"`` (a one-line GcsError); anything else raised fails the test."""
     path = tmp_path / f"fuzz.{kind}"
     path.write_bytes(data)
     try:
         READERS[kind](path)
-    except GcsError:
-        pass  # a clear, one-line refusal is the right answer to a broken file
+    except GcsError as exc:
+        # a clear, one-line refusal is the right answer to a broken file
+        assert str(exc) and "\n" not in str(exc)
+        return "refused"
+    return "read"
 
 
 @pytest.mark.parametrize("kind", sorted(READERS))
 @SETTINGS
 @given(seed=st.integers(0, 2 ** 32 - 1))
 def test_reader_survives_mutated_files(kind, seed, seeds, tmp_path):
-    _read(kind, _mutate_file(seeds[kind], random.Random(seed)), tmp_path)
+    assert _read(kind, _mutate_file(seeds[kind], random.Random(seed)), tmp_path) in ("read", "refused")
 
 
 @pytest.mark.parametrize("kind", sorted(READERS))
 @SETTINGS
 @given(data=st.binary(max_size=2000))
 def test_reader_survives_random_bytes(kind, data, tmp_path):
-    _read(kind, data, tmp_path)
+    assert _read(kind, data, tmp_path) in ("read", "refused")
 
 
 @pytest.mark.parametrize("kind", ["plan", "json"])
@@ -137,11 +141,11 @@ def test_reader_survives_random_bytes(kind, data, tmp_path):
                           max_leaves=30))
 def test_json_readers_survive_any_json(kind, value, seeds, tmp_path):
     """Valid JSON of the wrong shape, and the seed with one value replaced."""
-    _read(kind, json.dumps(value).encode(), tmp_path)
+    assert _read(kind, json.dumps(value).encode(), tmp_path) in ("read", "refused")
     doc = json.loads(seeds[kind])
     key = sorted(doc)[len(str(value)) % len(doc)]
     doc[key] = value
-    _read(kind, json.dumps(doc).encode(), tmp_path)
+    assert _read(kind, json.dumps(doc).encode(), tmp_path) in ("read", "refused")
 
 
 def test_truncated_logs_keep_every_complete_record(seeds, tmp_path):

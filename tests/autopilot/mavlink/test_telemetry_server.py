@@ -165,4 +165,4 @@ def test_nan_and_huge_values_never_break_a_message():
     for builder in (m.build_global_position_int, m.build_gps_raw_int, m.build_vfr_hud, m.build_sys_status,
                     m.build_battery_status, m.build_nav_controller_output, m.build_servo_output_raw,
                     m.build_rc_channels, m.build_attitude, m.build_local_position_ned):
-        builder(s).pack(encoder)
+        assert len(builder(s).pack(encoder)) > 10  # encodes: no struct error, no overflow

@@ -99,3 +99,4 @@ def test_heli_mission_starting_with_a_takeoff_item_advances(autopilot, ground_st
     v.start_mission()
     v.wait_for(lambda s: s.mode == "AUTO", 5, "AUTO")
     v.wait_for(lambda s: 1 in s.mission_reached, 8, "MISSION_ITEM_REACHED 1 (the take-off item)")
+    assert 1 in v.state.mission_reached and v.state.mode == "AUTO"
