@@ -10,7 +10,8 @@ import asyncio
 
 from gcs.errors import LinkLostError, OperationTimeout
 
-__all__ = ["Channel", "HubChannel", "Operation", "RetryTimer", "RttEstimator", "run_operation"]
+__all__ = ["Channel", "HubChannel", "Operation", "RetryTimer", "RttEstimator", "ServiceClient",
+           "run_operation"]
 
 # a vehicle that has sent nothing for this long is gone, s (any message counts)
 LINK_LOST_AFTER = 5.0
@@ -282,3 +283,31 @@ async def run_operation(op, channel, link_lost_after=None):
     if op.error is not None:
         raise op.error
     return op.result
+
+
+class ServiceClient:
+    """What every service client shares: its channel, the vehicle it addresses, and an
+    optional subscription to all of that vehicle's messages (``start``/``stop``, tied to
+    the vehicle proxy's lifetime). Subclasses that listen define ``handle_message``."""
+
+    def __init__(self, channel):
+        self.channel = channel
+        self._cancel = None
+
+    def start(self):
+        """Subscribe ``handle_message`` to the vehicle's messages (once)."""
+        if self._cancel is None:
+            self._cancel = self.channel.subscribe(self.handle_message)
+
+    def stop(self):
+        """Unsubscribe."""
+        if self._cancel is not None:
+            self._cancel()
+            self._cancel = None
+
+    def handle_message(self, msg):
+        """Called for each message while started; the base listens to nothing."""
+
+    @property
+    def _target(self):
+        return (self.channel.system_id, self.channel.component_id)

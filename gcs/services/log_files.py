@@ -31,7 +31,7 @@ from pathlib import Path
 
 from gcs.errors import GcsError, OperationTimeout
 from gcs.link.codec import mavlink
-from gcs.services.channel import Operation, RetryTimer, run_operation
+from gcs.services.channel import Operation, RetryTimer, run_operation, ServiceClient
 
 __all__ = [
     "LogEntry", "LogDownload", "LogTransferError", "LogNotFound", "LogIntegrityError",
@@ -372,7 +372,7 @@ class LogCrcOp(Operation):
         self.deadline = self._timer.sent(now, first)
 
 
-class LogClient:
+class LogClient(ServiceClient):
     """The log service of one vehicle.
 
     Parameters
@@ -381,13 +381,9 @@ class LogClient:
     """
 
     def __init__(self, channel):
-        self.channel = channel
+        super().__init__(channel)
         self._lock = asyncio.Lock()
         self._ftp_seq = 0
-
-    @property
-    def _target(self):
-        return (self.channel.system_id, self.channel.component_id)
 
     async def list(self, timeout=1.0, retries=5):
         """Every log on the vehicle, by id (`LogEntry` list; empty when there are none)."""

@@ -15,7 +15,7 @@ from dataclasses import replace
 from gcs.errors import GcsError, OperationTimeout
 from gcs.link.codec import mavlink
 from gcs.mission_item import LOCAL_FRAMES, MissionItem, is_global_frame, renumber
-from gcs.services.channel import Operation, RetryTimer, run_operation
+from gcs.services.channel import Operation, RetryTimer, run_operation, ServiceClient
 
 __all__ = [
     "MissionResult", "MissionError", "MissionRejected", "MissionTimeout",
@@ -361,7 +361,7 @@ class MissionClear(Operation):
         self.deadline = self._timer.sent(now, first)
 
 
-class MissionClient:
+class MissionClient(ServiceClient):
     """The mission service of one vehicle; one transfer at a time.
 
     Parameters
@@ -373,25 +373,9 @@ class MissionClient:
     REACK_WINDOW = 3.0
 
     def __init__(self, channel):
-        self.channel = channel
+        super().__init__(channel)
         self._lock = asyncio.Lock()
         self._reack = None  # (mission_type, last seq, until)
-        self._cancel = None
-
-    def start(self):
-        """Listen for repeated items after a download (the vehicle lost our ACK)."""
-        if self._cancel is None:
-            self._cancel = self.channel.subscribe(self._on_message)
-
-    def stop(self):
-        """Stop listening."""
-        if self._cancel is not None:
-            self._cancel()
-            self._cancel = None
-
-    @property
-    def _target(self):
-        return (self.channel.system_id, self.channel.component_id)
 
     async def upload(self, items, mission_type=0, progress=None, timeout=1.0, retries=15):
         """Upload items (renumbered 0..n-1); returns the number of items.
@@ -422,7 +406,7 @@ class MissionClient:
                               timeout, retries)
             return await run_operation(op, self.channel)
 
-    def _on_message(self, msg):
+    def handle_message(self, msg):
         if self._reack is None or msg.get_type() not in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             return
         mission_type, seq, until = self._reack

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from gcs.errors import GcsError, OperationTimeout
 from gcs.link.codec import mavlink
-from gcs.services.channel import Operation, RetryTimer, run_operation
+from gcs.services.channel import Operation, RetryTimer, run_operation, ServiceClient
 
 __all__ = [
     "ParamEncoding", "ParamResult", "Param", "ParamError", "ParamTimeout", "ParamNotFound",
@@ -443,7 +443,7 @@ class ParamSet(Operation):
         self.deadline = self._timer.sent(now, first)
 
 
-class ParamClient:
+class ParamClient(ServiceClient):
     """The parameter service of one vehicle.
 
     Keeps a cache of every PARAM_VALUE seen (downloads, reads, set echoes and the
@@ -456,25 +456,9 @@ class ParamClient:
     """
 
     def __init__(self, channel, encoding=ParamEncoding.C_CAST):
-        self.channel = channel
+        super().__init__(channel)
         self.encoding = encoding
         self.cache = {}
-        self._cancel = None
-
-    def start(self):
-        """Begin caching the vehicle's PARAM_VALUE messages."""
-        if self._cancel is None:
-            self._cancel = self.channel.subscribe(self._on_message)
-
-    def stop(self):
-        """Stop caching."""
-        if self._cancel is not None:
-            self._cancel()
-            self._cancel = None
-
-    @property
-    def _target(self):
-        return (self.channel.system_id, self.channel.component_id)
 
     async def download(self, progress=None, timeout=1.0, retries=15):
         """Download every parameter.
@@ -551,7 +535,7 @@ class ParamClient:
         """Cached name → value mapping."""
         return {name: p.value for name, p in self.cache.items()}
 
-    def _on_message(self, msg):
+    def handle_message(self, msg):
         if msg.get_type() != "PARAM_VALUE":
             return
         old = self.cache.get(msg.param_id)

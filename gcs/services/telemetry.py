@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 from gcs.link.codec import mavlink
 from gcs.modes import mode_name
+from gcs.services.channel import ServiceClient
 
 __all__ = ["VehicleState", "StatusText", "TelemetryClient", "LandedState"]
 
@@ -119,7 +120,7 @@ class VehicleState:
         return self.mission_reached[-1] if self.mission_reached else None
 
 
-class TelemetryClient:
+class TelemetryClient(ServiceClient):
     """Keeps a `VehicleState` current from the vehicle's messages.
 
     Parameters
@@ -131,10 +132,9 @@ class TelemetryClient:
     """
 
     def __init__(self, channel, state, on_update=None):
-        self.channel = channel
+        super().__init__(channel)
         self.state = state
         self.on_update = on_update
-        self._cancel = None
         self._chunks = {}
         self._handlers = {
             "HEARTBEAT": self._heartbeat, "GLOBAL_POSITION_INT": self._global_position,
@@ -145,17 +145,6 @@ class TelemetryClient:
             "HOME_POSITION": self._home, "EXTENDED_SYS_STATE": self._extended_sys_state,
             "AUTOPILOT_VERSION": self._autopilot_version,
         }
-
-    def start(self):
-        """Subscribe to the vehicle's messages."""
-        if self._cancel is None:
-            self._cancel = self.channel.subscribe(self.handle_message)
-
-    def stop(self):
-        """Unsubscribe."""
-        if self._cancel is not None:
-            self._cancel()
-            self._cancel = None
 
     def handle_message(self, msg):
         """Update the state from one message."""
