@@ -14,11 +14,23 @@ __all__ = [
     "OperationTimeout",
     "FileFormatError",
     "UnknownModeError",
+    "RouteError",
 ]
 
 
 class GcsError(Exception):
-    """Base class of every ground-station error."""
+    """Base class of every ground-station error.
+
+    Its text is always one printable line: messages often quote user data (file keys,
+    packet fields) and a newline or control character there would break the one-line
+    report a user sees.
+    """
+
+    def __str__(self):
+        text = super().__str__()
+        if text.isprintable():
+            return text
+        return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class ConnectionStringError(GcsError, ValueError):
@@ -97,3 +109,21 @@ class UnknownModeError(GcsError, ValueError):
         self.name = name
         self.valid = sorted(valid)
         super().__init__(f"unknown mode {name!r}; valid modes: {', '.join(self.valid)}")
+
+
+class RouteError(GcsError, ValueError):
+    """A terrain route cannot be planned or smoothed, or its specification is malformed.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong, naming the field (``RouteSpec.clearance_m``) or the place on the
+        route (leg, distance along it, north/east) and by how much.
+    field : str or None
+        The specification field at fault, if any.
+    """
+
+    def __init__(self, reason, field=None):
+        self.reason = reason
+        self.field = field
+        super().__init__(reason if field is None else f"{field}: {reason}")

@@ -1,5 +1,6 @@
 """Telemetry logs: written by the GCS, read by pymavlink's mavlogdump, replayed as a link."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -33,12 +34,13 @@ def test_gcs_tlog_has_sent_and_received_and_mavlogdump_reads_it(tmp_path, gcs_po
         assert expected in kinds
     stamps = [t for t, _ in records]
     assert stamps == sorted(stamps)
-    out = subprocess.run([sys.executable, str(MAVLOGDUMP), "--no-timestamps", str(path)],
+    # mavlogdump reads the tlog as a tlog (8-byte timestamp before each frame); its JSON
+    # output carries each record's timestamp, so the stamps are checked as well as counts.
+    out = subprocess.run([sys.executable, str(MAVLOGDUMP), "--format", "json", str(path)],
                          capture_output=True, text=True, timeout=60, check=True).stdout
-    dumped = [line for line in out.splitlines() if line.strip()]
-    assert len(dumped) == len(records)
-    for kind in ("PARAM_REQUEST_LIST", "PARAM_VALUE", "COMMAND_LONG", "COMMAND_ACK", "HEARTBEAT"):
-        assert sum(kind + " " in line for line in dumped) == sum(m.get_type() == kind for m in ours)
+    dumped = [json.loads(line)["meta"] for line in out.splitlines() if line.startswith("{")]
+    assert [d["type"] for d in dumped] == [m.get_type() for m in ours]
+    assert [d["timestamp"] for d in dumped] == pytest.approx(stamps, abs=1e-5)
 
 
 def test_writer_flushes_within_a_second(tmp_path):

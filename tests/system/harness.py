@@ -121,6 +121,20 @@ class Record:
         return self.msg.get_type()
 
 
+def _enlarge_receive_buffer(sock, size: int = 8 << 20) -> None:
+    """At a 20× speed-up the vehicle streams thousands of packets a second; a reader
+    thread starved of CPU for a moment must not lose one (the default buffer holds
+    ~0.2 s of them). SO_RCVBUFFORCE passes the rmem_max cap when we may."""
+    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+        if option is None:
+            continue
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, option, size)
+            return
+        except OSError:
+            continue
+
+
 class Monitor:
     """A pymavlink ground station on its own UDP port, recording everything it hears.
 
@@ -137,7 +151,10 @@ class Monitor:
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=source_system,
                                                source_component=source_component, dialect="ardupilotmega")
         self.port = self.conn.port.getsockname()[1]
+        _enlarge_receive_buffer(self.conn.port)
         self.sysid, self.compid = source_system, source_component
+        self.lost = 0          # packets missing from the senders' sequence numbers
+        self._last_seq: dict[tuple[int, int], int] = {}
         self._records: list[Record] = []
         self._cond = threading.Condition()
         self._stop = threading.Event()
@@ -155,9 +172,17 @@ class Monitor:
                 continue  # e.g. ECONNREFUSED reported for an earlier send
             if msg is None or msg.get_type() == "BAD_DATA":
                 continue
+            self._count_loss(msg)
             with self._cond:
                 self._records.append(Record(len(self._records), time.monotonic(), msg))
                 self._cond.notify_all()
+
+    def _count_loss(self, msg) -> None:
+        key = (msg.get_srcSystem(), msg.get_srcComponent())
+        last = self._last_seq.get(key)
+        if last is not None:
+            self.lost += (msg.get_seq() - last - 1) % 256
+        self._last_seq[key] = msg.get_seq()
 
     def mark(self) -> int:
         """The index the next message will get: pass it as ``since`` to later waits."""

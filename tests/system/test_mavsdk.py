@@ -218,7 +218,8 @@ def check_track(ap, flight: Flight, items, radius_default: float, since: int) ->
             at_reach[rec.msg.seq] = (position, after, rec.index)
     nav = [i for i, it in enumerate(items) if i > 0 and it.command in (NAV_TAKEOFF, NAV_WAYPOINT, NAV_LAND)]
     # in order, each once; whether the final LAND item was reached is checked by the caller
-    assert list(at_reach) in (nav, nav[:-1]), f"reached {list(at_reach)}, mission NAV items {nav}"
+    assert list(at_reach) in (nav, nav[:-1]), (f"reached {list(at_reach)}, mission NAV items {nav} "
+                                              f"({mon.lost} packets lost on the monitor link)")
     report, failures = [], []
     for seq in nav[:-1]:
         item, (pos, after, _) = items[seq], at_reach[seq]
