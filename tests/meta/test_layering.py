@@ -38,6 +38,10 @@ def test_sim_imports_nothing_of_the_project_nor_mavlink():
     assert _violations("sim", {"autopilot", "gcs", "pymavlink", "control"}) == []
 
 
+def test_mavproto_stands_on_pymavlink_alone():
+    assert _violations("mavproto", {"sim", "autopilot", "gcs", "control"}) == []
+
+
 def test_autopilot_meets_sim_only_in_the_runner():
     allowed = {"autopilot/runner.py"}
     assert _violations("autopilot", {"sim"}, allowed) == []
@@ -54,7 +58,7 @@ def test_gcs_never_imports_the_autopilot():
     assert _violations("gcs", {"autopilot"}) == []
 
 
-@pytest.mark.parametrize("package", ["sim", "autopilot", "gcs"])
+@pytest.mark.parametrize("package", ["sim", "mavproto", "autopilot", "gcs"])
 def test_every_module_declares_all(package):
     missing = []
     for path in _sources(package):
