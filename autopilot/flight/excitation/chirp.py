@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["Chirp", "raised_cosine_window"]
+__all__ = ["SweptSine", "Chirp", "raised_cosine_window"]
 
 
 def raised_cosine_window(t: float, record: float, fade_in: float, fade_out: float) -> float:
@@ -35,7 +35,63 @@ def raised_cosine_window(t: float, record: float, fade_in: float, fade_out: floa
     return 0.0
 
 
-class Chirp:
+class SweptSine:
+    """A sine swept from ``f_start`` to ``f_stop`` after a dwell, inside raised-cosine fades.
+
+    The part every sweep shares: parameters, the fade window, the dwell of ``const_freq``
+    seconds at ``f_start`` phased to end at a zero crossing, and silence outside the
+    record. Subclasses give the phase and frequency of the swept part, as functions of
+    τ = t − T_c.
+    """
+
+    kind = "sweep"
+
+    def __init__(self, magnitude: float, f_start: float, f_stop: float, record: float,
+                 fade_in: float, fade_out: float, const_freq: float | None = None):
+        if not (f_start > 0.0 and f_stop > 0.0):
+            raise ValueError(f"{self.kind} frequencies must be positive")
+        self.magnitude = float(magnitude)
+        self.f_start = float(f_start)
+        self.f_stop = float(f_stop)
+        self.record = float(record)
+        self.fade_in = float(fade_in)
+        self.fade_out = float(fade_out)
+        self.const_freq = 2.0 / self.f_start if const_freq is None else float(const_freq)
+
+    @property
+    def duration(self) -> float:
+        """Length of the signal (s): the record."""
+        return self.record
+
+    def window(self, t: float) -> float:
+        """The fade window w(t)."""
+        return raised_cosine_window(t, self.record, self.fade_in, self.fade_out)
+
+    def sample(self, t: float) -> float:
+        """The excitation at signal time ``t`` (s)."""
+        if t <= 0.0 or t > self.record:
+            return 0.0
+        a = self.window(t) * self.magnitude
+        if t <= self.const_freq:
+            return a * math.sin(2.0 * math.pi * self.f_start * (t - self.const_freq))
+        return a * math.sin(self._swept_phase(t - self.const_freq))
+
+    def frequency(self, t: float) -> float:
+        """Instantaneous frequency (Hz) at ``t``."""
+        if t <= self.const_freq:
+            return self.f_start
+        if t > self.record:
+            return self.f_stop
+        return self._swept_frequency(t - self.const_freq)
+
+    def _swept_phase(self, tau: float) -> float:
+        raise NotImplementedError
+
+    def _swept_frequency(self, tau: float) -> float:
+        raise NotImplementedError
+
+
+class Chirp(SweptSine):
     """Exponential frequency sweep with dwell and fades, as ``Chirp::update``.
 
     Parameters
@@ -58,50 +114,23 @@ class Chirp:
     (0.0, 4.0)
     """
 
+    kind = "chirp"
+
     def __init__(self, magnitude: float, f_start: float, f_stop: float, record: float,
                  fade_in: float, fade_out: float, const_freq: float | None = None):
-        if not (f_start > 0.0 and f_stop > 0.0):
-            raise ValueError("chirp frequencies must be positive")
-        self.magnitude = float(magnitude)
-        self.f_start = float(f_start)
-        self.f_stop = float(f_stop)
-        self.record = float(record)
-        self.fade_in = float(fade_in)
-        self.fade_out = float(fade_out)
-        self.const_freq = 2.0 / self.f_start if const_freq is None else float(const_freq)
+        super().__init__(magnitude, f_start, f_stop, record, fade_in, fade_out, const_freq)
         self.w_min = 2.0 * math.pi * self.f_start
         self.w_max = 2.0 * math.pi * self.f_stop
         self.B = math.log(self.w_max / self.w_min)
 
-    @property
-    def duration(self) -> float:
-        """Length of the signal (s): the record."""
-        return self.record
-
-    def window(self, t: float) -> float:
-        """The fade window w(t)."""
-        return raised_cosine_window(t, self.record, self.fade_in, self.fade_out)
-
-    def sample(self, t: float) -> float:
-        """The excitation at signal time ``t`` (s)."""
-        if t <= 0.0 or t > self.record:
-            return 0.0
-        a = self.window(t) * self.magnitude
-        if t <= self.const_freq:
-            return a * math.sin(self.w_min * t - self.w_min * self.const_freq)
+    def _swept_phase(self, tau: float) -> float:
         if self.w_min == self.w_max:
-            return a * math.sin(self.w_min * t)
+            return self.w_min * (tau + self.const_freq)
         span = self.record - self.const_freq
-        return a * math.sin((self.w_min * span / self.B)
-                            * (math.exp(self.B * (t - self.const_freq) / span) - 1.0))
+        return (self.w_min * span / self.B) * (math.exp(self.B * tau / span) - 1.0)
 
-    def frequency(self, t: float) -> float:
-        """Instantaneous frequency (Hz) at ``t``, as ``get_frequency_rads() / 2π``."""
-        if t <= self.const_freq:
-            return self.f_start
-        if t > self.record:
-            return self.f_stop
+    def _swept_frequency(self, tau: float) -> float:
+        """As ``get_frequency_rads() / 2π``."""
         if self.w_min == self.w_max:
             return self.f_start
-        span = self.record - self.const_freq
-        return self.f_start * math.exp(self.B * (t - self.const_freq) / span)
+        return self.f_start * math.exp(self.B * tau / (self.record - self.const_freq))

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import math
 
-from autopilot.flight.excitation.chirp import raised_cosine_window
+from autopilot.flight.excitation.chirp import SweptSine
 
 __all__ = ["LinearSweep"]
 
 
-class LinearSweep:
+class LinearSweep(SweptSine):
     """Linear sine sweep with dwell and fades.
 
     Parameters
@@ -40,42 +40,8 @@ class LinearSweep:
     1.1
     """
 
-    def __init__(self, magnitude: float, f_start: float, f_stop: float, record: float,
-                 fade_in: float, fade_out: float, const_freq: float | None = None):
-        if not (f_start > 0.0 and f_stop > 0.0):
-            raise ValueError("sweep frequencies must be positive")
-        self.magnitude = float(magnitude)
-        self.f_start = float(f_start)
-        self.f_stop = float(f_stop)
-        self.record = float(record)
-        self.fade_in = float(fade_in)
-        self.fade_out = float(fade_out)
-        self.const_freq = 2.0 / self.f_start if const_freq is None else float(const_freq)
+    def _swept_phase(self, tau: float) -> float:
+        return math.pi * (self.f_start + self._swept_frequency(tau)) * tau
 
-    @property
-    def duration(self) -> float:
-        return self.record
-
-    def window(self, t: float) -> float:
-        return raised_cosine_window(t, self.record, self.fade_in, self.fade_out)
-
-    def sample(self, t: float) -> float:
-        """The excitation at signal time ``t`` (s)."""
-        if t <= 0.0 or t > self.record:
-            return 0.0
-        a = self.window(t) * self.magnitude
-        if t <= self.const_freq:
-            return a * math.sin(2.0 * math.pi * self.f_start * (t - self.const_freq))
-        tau = t - self.const_freq
-        return a * math.sin(math.pi * (self.f_start + self._f(tau)) * tau)
-
-    def frequency(self, t: float) -> float:
-        """Instantaneous frequency (Hz)."""
-        if t <= self.const_freq:
-            return self.f_start
-        if t > self.record:
-            return self.f_stop
-        return self._f(t - self.const_freq)
-
-    def _f(self, tau: float) -> float:
+    def _swept_frequency(self, tau: float) -> float:
         return self.f_start + (self.f_stop - self.f_start) * tau / (self.record - self.const_freq)
