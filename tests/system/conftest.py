@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from .harness import AutopilotProcess, free_udp_port
+from .harness import AutopilotProcess, free_udp_port, stop_all
 
 
 @pytest.fixture
@@ -32,13 +32,4 @@ def start_autopilot(tmp_path):
         return ap
 
     yield start
-    problems = []
-    for ap in reversed(started):
-        try:
-            ap.stop()
-        except AssertionError as exc:
-            problems.append(str(exc))
-        finally:
-            ap.kill()
-    if problems:
-        pytest.fail("autopilot did not exit cleanly:\n" + "\n\n".join(problems), pytrace=False)
+    stop_all(started)

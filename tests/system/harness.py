@@ -43,12 +43,13 @@ from typing import Callable, Iterable, Sequence
 
 os.environ.setdefault("MAVLINK20", "1")  # pymavlink sends MAVLink 2 from its first packet
 
+import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as ardupilotmega_v20  # noqa: E402
 
 __all__ = [
     "M", "DATA", "REPO", "DEFAULT_SPEEDUP", "HOME",
-    "free_udp_port", "wait_until", "Monitor", "AutopilotProcess", "MavproxyProcess",
+    "free_udp_port", "wait_until", "stop_all", "Monitor", "AutopilotProcess", "MavproxyProcess",
     "METRES_PER_DEGREE", "ned_offset", "distance_m", "Item", "upload_mission", "download_mission",
     "wait_ready", "PREARM_BIT",
 ]
@@ -133,6 +134,21 @@ def _enlarge_receive_buffer(sock, size: int = 8 << 20) -> None:
             return
         except OSError:
             continue
+
+
+def stop_all(processes) -> None:
+    """Stop every autopilot process (newest first), SIGKILL any left; fail the test
+    if one did not exit cleanly (status 0, no traceback on stderr)."""
+    problems = []
+    for ap in reversed(processes):
+        try:
+            ap.stop()
+        except AssertionError as exc:
+            problems.append(str(exc))
+        finally:
+            ap.kill()
+    if problems:
+        pytest.fail("autopilot did not exit cleanly:\n" + "\n\n".join(problems), pytrace=False)
 
 
 class Monitor:

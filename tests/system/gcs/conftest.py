@@ -12,6 +12,7 @@ import pytest
 
 from gcs.api import connect
 from tests.system.gcs.support import AutopilotProcess, free_udp_port
+from tests.system.harness import stop_all
 
 
 @pytest.fixture
@@ -33,16 +34,7 @@ def autopilot(tmp_path):
         return ap
 
     yield start
-    problems = []
-    for ap in reversed(started):
-        try:
-            ap.stop()
-        except AssertionError as exc:
-            problems.append(str(exc))
-        finally:
-            ap.kill()
-    if problems:
-        pytest.fail("autopilot did not exit cleanly:\n" + "\n\n".join(problems), pytrace=False)
+    stop_all(started)
 
 
 @pytest.fixture
