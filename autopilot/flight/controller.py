@@ -469,6 +469,10 @@ class FlightController:
     def mission_start(self, first: int = 0, last: int = -1) -> CommandOutcome:
         if not self.executor.has_nav:
             return CommandOutcome(Outcome.DENIED, "no mission loaded")
+        if self.mode.mode_number == self.registry.auto and first <= 0 and not self.executor.finished:
+            # ArduPilot: MISSION_START in AUTO with a mission running leaves it running
+            # (clients such as MAVSDK send it after switching to AUTO themselves)
+            return CommandOutcome(Outcome.ACCEPTED)
         self._mission_start_seq = first if first > 0 else 1
         if self.mode.mode_number == self.registry.auto:
             self.executor.start(self.mission_start_seq(), last)

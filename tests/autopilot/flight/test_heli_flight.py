@@ -88,16 +88,21 @@ def mission():
     assert fc.set_mission(items).ok
     assert fc.set_mode(5).ok and fc.arm().ok
     assert fc.set_mode(3).ok
-    reached, closest = [], {}
+    reached, closest, restart = [], {}, None
     targets = {seq: fc.item_position(items[seq]) for seq in (2, 3, 4)}
     while runner.time < 200.0 and (fc.armed or not fc.landed):
         runner.step(5)
         status = fc.status()
         reached += status.reached
+        if restart is None and 2 in reached:
+            # a client's MISSION_START while the mission runs (MAVSDK sends one after
+            # switching to AUTO) must leave it running, as ArduPilot does
+            restart = (fc.mission_start(), fc.executor.current)
         for seq, target in targets.items():
             d = math.dist(fc.nav.position_ned, target)
             closest[seq] = min(closest.get(seq, math.inf), d)
-    return dict(runner=runner, reached=reached, closest=closest, radii=radii, status=fc.status())
+    return dict(runner=runner, reached=reached, closest=closest, radii=radii, status=fc.status(),
+                restart=restart)
 
 
 def test_mission_reaches_every_waypoint_within_its_radius(mission):
@@ -105,6 +110,8 @@ def test_mission_reaches_every_waypoint_within_its_radius(mission):
           + ", ".join(f"#{k} {v:.2f}" for k, v in sorted(mission["closest"].items()))
           + f", finished at t={mission['runner'].time:.1f} s")
     assert mission["reached"] == [1, 2, 3, 4, 5]
+    outcome, current = mission["restart"]
+    assert outcome.ok and current == 3
     for seq, radius in zip((2, 3, 4), mission["radii"]):
         assert mission["closest"][seq] <= radius
 
