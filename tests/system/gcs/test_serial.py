@@ -34,8 +34,6 @@ class PacedPtyPair:
         The two slave ttys (/dev/pts/N).
     carried : dict
         Bytes delivered per direction (``"a>b"``, ``"b>a"``).
-    dropped : int
-        Bytes thrown away because a direction's buffer was full (a radio overrun).
     """
 
     def __init__(self, baud=BAUD, fifo=64, buffer=8192):
@@ -49,7 +47,6 @@ class PacedPtyPair:
             self._slaves.append(slave)  # held open: a master reads EIO with no slave open
         self.paths = tuple(os.ttyname(s) for s in self._slaves)
         self.carried = {"a>b": 0, "b>a": 0}
-        self.dropped = 0
         self.max_rate = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="pty-pair", daemon=True)
@@ -75,16 +72,19 @@ class PacedPtyPair:
         window = [last, {a: 0, b: 0}]  # for the highest one-second throughput seen
         while not self._stop.is_set():
             busy = any(queue.values())
-            readable, _, _ = select.select([a, b], [], [], 0.002 if busy else 0.05)
+            # a side is read only while its direction has room: like a UART at this baud
+            # rate, a full line pushes back on the writer (its tty buffer fills and its
+            # writes come up short) instead of cutting frames in the middle
+            open_ = [fd for fd in (a, b) if len(queue[peer[fd]]) < self.buffer]
+            readable, _, _ = select.select(open_, [], [], 0.002 if busy else 0.05)
             for fd in readable:
+                out = queue[peer[fd]]
+                room = self.buffer - len(out)
                 try:
-                    data = os.read(fd, 4096)
+                    data = os.read(fd, min(4096, room))
                 except (BlockingIOError, OSError):
                     continue
-                out = queue[peer[fd]]
-                room = max(0, self.buffer - len(out))
-                out += data[:room]
-                self.dropped += len(data) - min(room, len(data))
+                out += data
             now = time.monotonic()
             for fd in (a, b):
                 tokens[fd] = min(self.fifo, tokens[fd] + (now - last) * per_second)
@@ -135,7 +135,7 @@ def test_params_and_mission_round_trip_over_a_57600_baud_tty(autopilot, ground_s
     with capsys.disabled():
         print(f"\n[serial {BAUD} baud via ptys {vehicle_tty} <-> {gcs_tty}] {len(params)} params "
               f"{t_params:.2f} s, 100-item upload {t_upload:.2f} s, download {t_download:.2f} s; "
-              f"carried {ptys.carried}, peak {ptys.max_rate:.0f} B/s, dropped {ptys.dropped}, "
+              f"carried {ptys.carried}, peak {ptys.max_rate:.0f} B/s, "
               f"GCS framer discarded {counters.bad_bytes} bytes")
 
     count = next(iter(reference.values())).param_count
@@ -148,10 +148,8 @@ def test_params_and_mission_round_trip_over_a_57600_baud_tty(autopilot, ground_s
     assert [message_values(m) for m in raw[1:]] == [wire_values(it) for it in mission[1:]]
 
     assert link.transport.description == f"serial {gcs_tty} @ {BAUD}"
-    if counters.bad_bytes or counters.bad_frames:  # a clean tty should carry no garbage
-        pytest.xfail(f"known issue: {counters.bad_bytes} bad bytes in {counters.bad_frames} frames "
-                     "reached the GCS over the paced pty (the round trips above were exact)")
-    assert ptys.dropped == 0  # the link was never overrun
+    # whole packets only: the vehicle drops what the full line cannot take, never half a frame
+    assert (counters.bad_bytes, counters.bad_frames) == (0, 0)
     assert ptys.max_rate <= BAUD / 10 * 1.05  # and the pacing held
 
     # no duplicate chains: each spurious retransmission costs one extra request, not one per
