@@ -14,7 +14,13 @@ frames offline. Cases:
   harmonic: accel 3/3/6 m/s², gyro 0.05/0.05/0.02 rad/s;
 * ``gps_steps``: multipath-like GPS position steps (σ 2 m, 0.1 per s, mean 5 s);
 * ``mag_ramp``: a hard-iron offset ramping 0.1 µT/s (to 5 µT, ≈ 14° on a 21 µT
-  horizontal field, by the end).
+  horizontal field, by the end);
+* ``gps_outage``: default sensors in calm air, no GPS fix from 26 s to 56 s (the
+  end of the hover, the transit and the start of the second hover); the EKF is
+  also replayed without its rotor-flapping airspeed (``EK_FLAP_USE`` 0, "EKF, INS only").
+
+The flight code's actuator commands are recorded with the frames and handed to
+the filters that take them (``set_controls``), as the flight controller does.
 
 Errors after the first 10 s (alignment and take-off excluded): attitude
 per axis (deg) and position (m) in the simulator frame, with the GPS receiver's
@@ -56,6 +62,7 @@ def _cases():
                                                vibration_harmonics=(0.5,))),
         "gps_steps": dict(gps_config=GpsConfig(step_rate=0.1, step_sigma=2.0, step_duration=5.0)),
         "mag_ramp": dict(mag_config=MagConfig(hard_iron_rate=(1.0e-7, 0.0, 0.0), hard_iron_ramp_start=20.0)),
+        "gps_outage": dict(wind="", gps_config=GpsConfig(outage_start=26.0, outage_duration=30.0)),
     }
 
 
@@ -72,6 +79,7 @@ class Recording:
     euler: np.ndarray        # (n, 3) true roll, pitch, yaw at each frame
     position: np.ndarray     # (n, 3) true NED position (sim frame)
     gps_drift: np.ndarray    # (n, 3) the receiver's slow drift (without multipath steps)
+    controls: list           # (ActuatorCommand, airborne) the flight code sent after each frame
     home: tuple
     declination: float
 
@@ -81,11 +89,11 @@ def record(case: str, seconds: float = 70.0, seed: int = 31) -> Recording:
     from autopilot.flight.vecmath import euler_from_quat
     from autopilot.runner import Runner, RunnerConfig
 
-    options = _cases()[case]
+    options = {"wind": "dryden:light", **_cases()[case]}
     runner = Runner(RunnerConfig(frame="heli", links=(), lockstep=True, seed=seed, estimator="truth",
-                                 wind="dryden:light", **options))
+                                 **options))
     fc = runner.flight
-    frames, euler, pos, drift = [], [], [], []
+    frames, euler, pos, drift, controls = [], [], [], [], []
     script = [
         (2.0, lambda: (fc.set_mode(4), fc.arm(), fc.takeoff(10.0))),
         (14.0, lambda: _hold(fc, math.radians(90.0))),
@@ -103,7 +111,9 @@ def record(case: str, seconds: float = 70.0, seed: int = 31) -> Recording:
         pos.append(runner.true_position_ned)
         d, m = runner.gps.drift, runner.gps.multipath
         drift.append((d[0] - m[0], d[1] - m[1], d[2]))
-        return update(frame, dt)
+        command = update(frame, dt)
+        controls.append((command, not fc.land_detector.landed))
+        return command
 
     fc.update = recording
     for _ in range(int(round(seconds / runner.dt_control))):
@@ -111,7 +121,7 @@ def record(case: str, seconds: float = 70.0, seed: int = 31) -> Recording:
             script.pop(0)[1]()
         runner.step()
     return Recording(case, frames, runner.dt_control, np.array(euler), np.array(pos), np.array(drift),
-                     runner.config.home, runner.mag.config.declination)
+                     controls, runner.config.home, runner.mag.config.declination)
 
 
 def _hold(fc, yaw):
@@ -119,8 +129,8 @@ def _hold(fc, yaw):
     return fc.set_position_target(p[0], p[1], p[2], None, None, None, yaw)
 
 
-def replay(rec: Recording, kind: int) -> dict:
-    """Run estimator ``AHRS_EKF_TYPE`` ``kind`` on the recorded frames; errors and cost."""
+def replay(rec: Recording, kind: int, overrides: dict | None = None) -> dict:
+    """Run estimator ``AHRS_EKF_TYPE`` ``kind`` (parameters ``overrides``) on the recorded frames."""
     from autopilot.flight import flight_param_groups
     from autopilot.flight.estimator import make_estimator
     from autopilot.flight.geo import GeoReference
@@ -129,7 +139,10 @@ def replay(rec: Recording, kind: int) -> dict:
 
     params = ParamStore(flight_param_groups("heli"))
     params.set("COMPASS_DEC", rec.declination, persist=False)
+    for name, value in (overrides or {}).items():
+        params.set(name, value, persist=False)
     est = make_estimator(params, rate=1.0 / rec.dt, kind=kind)
+    feed = getattr(est, "set_controls", None)
     sim_origin = GeoReference(*rec.home)
     att, pos = [], []
     cpu = 0.0
@@ -137,6 +150,8 @@ def replay(rec: Recording, kind: int) -> dict:
     for i, frame in enumerate(rec.frames):
         t0 = time.perf_counter()
         nav = est.update(frame, rec.dt)
+        if feed is not None:
+            feed(*rec.controls[i])
         cpu += time.perf_counter() - t0
         if i < first or nav.origin is None:
             continue
@@ -155,6 +170,8 @@ def replay(rec: Recording, kind: int) -> dict:
 
 
 FILTER_NAMES = {0: "complementary", 2: "EKF", 10: "H∞"}
+# Extra replays per case: (name, AHRS_EKF_TYPE, parameter overrides).
+VARIANTS = {"gps_outage": [("EKF, INS only", 2, {"EK_FLAP_USE": 0})]}
 
 
 def main(argv=None) -> dict:
@@ -169,8 +186,9 @@ def main(argv=None) -> dict:
     for case in args.cases.split(","):
         rec = record(case, args.seconds, args.seed)
         results[case] = {}
-        for kind, name in FILTER_NAMES.items():
-            r = replay(rec, kind)
+        runs = [(name, kind, None) for kind, name in FILTER_NAMES.items()] + VARIANTS.get(case, [])
+        for name, kind, overrides in runs:
+            r = replay(rec, kind, overrides)
             results[case][name] = r
             fmt = lambda v: "/".join(f"{x:.2f}" for x in v)
             print(f"{case:10s} {name:13s} {fmt(r['att_rms']):>22s} {fmt(r['att_max']):>19s} "

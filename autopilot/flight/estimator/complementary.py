@@ -25,11 +25,15 @@ from collections import deque
 from dataclasses import dataclass
 
 from autopilot.flight.estimator.base import EstimatorReport, Health, NavState, flags_from_health
+from autopilot.flight.estimator.common import (
+    GRAVITY, baro_offset, centripetal_ned, compass_heading_error, estimate_at,
+    expected_specific_force, finite3, gps_rejection, level_attitude,
+)
 from autopilot.flight.geo import GeoReference
 from autopilot.flight.paramsets import BoundParams
 from autopilot.flight.vecmath import (
     clamp, cross3, dcm_from_quat, euler_from_quat, norm3, quat_from_euler,
-    quat_integrate, rotate, rotate_inverse, wrap_pi,
+    quat_integrate, rotate, rotate_inverse,
 )
 from autopilot.hal import SensorFrame
 from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
@@ -39,12 +43,10 @@ __all__ = [
     "ESTIMATOR_PARAMS", "ComplementaryEstimator",
 ]
 
-GRAVITY = 9.81
 ALIGN_TIME = 2.0        # s of fast-gain alignment after the first IMU sample
 ALIGN_GAIN = 10.0       # attitude gain multiplier during alignment
 IMU_TIMEOUT = 0.5       # s of bad IMU samples before attitude is declared unhealthy
 GPS_TIMEOUT = 1.0       # s without a usable fix before position is unhealthy
-BARO_CAL_SAMPLES = 50   # baro samples averaged for the baro-to-GPS offset
 BARO_TIMEOUT = 0.5      # s without baro before GPS altitude is used for height
 GATE_RESETS = 5         # consecutive gated fixes before the filter resets to GPS
 MAX_BIAS_RATE = 0.1     # rad/s, gyro-bias estimate limit
@@ -205,7 +207,7 @@ class ComplementaryEstimator:
         t = frame.time
         self._now = t
         gyro, accel = frame.gyro, frame.accel
-        imu_ok = _finite3(gyro) and _finite3(accel) and dt > 0.0 and math.isfinite(dt)
+        imu_ok = finite3(gyro) and finite3(accel) and dt > 0.0 and math.isfinite(dt)
         if imu_ok:
             self._imu_bad_since = None
             self._last_gyro, self._last_accel = gyro, accel
@@ -231,15 +233,9 @@ class ComplementaryEstimator:
 
     # -- attitude ---------------------------------------------------------
     def _initial_attitude(self, accel, mag):
-        roll = math.atan2(-accel[1], -accel[2])
-        pitch = math.atan2(accel[0], math.hypot(accel[1], accel[2]))
-        yaw = 0.0
-        if self._compass.value.use and _finite3(mag):
-            level = dcm_from_quat(quat_from_euler(roll, pitch, 0.0))
-            m = rotate(level, mag)
-            if math.hypot(m[0], m[1]) > 1e-9:
-                yaw = wrap_pi(self._compass.value.dec - math.atan2(m[1], m[0]))
-        return quat_from_euler(roll, pitch, yaw)
+        compass = self._compass.value
+        roll, pitch, yaw = level_attitude(accel, mag, compass.use, compass.dec, min_horizontal=1e-9)
+        return quat_from_euler(roll, pitch, 0.0 if yaw is None else yaw)
 
     def _update_attitude(self, t, gyro, accel, mag, dt):
         ahrs = self._ahrs.value
@@ -254,10 +250,9 @@ class ComplementaryEstimator:
             # a take-off roll or a speed change is not mistaken for a tilt.
             cen = self._gps_acc
         else:
-            vb = rotate_inverse(dcm, self._vel)
             wc = (gyro[0] + self._gyro_corr[0], gyro[1] + self._gyro_corr[1], gyro[2] + self._gyro_corr[2])
-            cen = rotate(dcm, cross3(wc, vb))
-        expected = (g * cen[0], g * cen[1], g * cen[2] - GRAVITY)
+            cen = centripetal_ned(dcm, wc, self._vel)
+        expected = expected_specific_force(cen, g)
         nf, ne = norm3(f_ned), norm3(expected)
         cn = ce = cd = 0.0
         if nf > 1e-6 and ne > 1e-6:
@@ -274,10 +269,9 @@ class ComplementaryEstimator:
             self._tilt_left -= dt
             cn += self._tilt[0]
             ce += self._tilt[1]
-        if self._compass.value.use and _finite3(mag):
-            m = rotate(dcm, mag)
-            if math.hypot(m[0], m[1]) > 1e-9:
-                err = wrap_pi(self._compass.value.dec - math.atan2(m[1], m[0]))
+        if self._compass.value.use and finite3(mag):
+            err = compass_heading_error(dcm, mag, self._compass.value.dec, 1e-9)
+            if err is not None:
                 cd += gain * ahrs.yaw_p * err
         corr = rotate_inverse(dcm, (cn, ce, cd))
         gi = self._gyro_corr
@@ -310,11 +304,8 @@ class ComplementaryEstimator:
         if not math.isfinite(baro_alt) or self._origin is None:
             return
         self._last_baro_time = self._now
-        if len(self._baro_samples) < BARO_CAL_SAMPLES:
-            # Offset between the baro and the GPS-referenced origin, averaged while
-            # the vehicle is near where the origin was set.
-            self._baro_samples.append(baro_alt - (self._origin.alt_amsl - self._pos[2]))
-            self._baro_offset = sum(self._baro_samples) / len(self._baro_samples)
+        self._baro_offset = baro_offset(self._baro_samples, self._baro_offset, baro_alt,
+                                        self._origin.alt_amsl, self._pos[2])
         tc = self._inav.value.tc_z
         z_meas = self._origin.alt_amsl - (baro_alt - self._baro_offset)
         err = z_meas - self._pos[2]
@@ -327,8 +318,7 @@ class ComplementaryEstimator:
         if gps.time <= self._last_fix_time:
             return
         if not gps.usable:
-            self._rejected = ("GPS has no 3D fix" if not (gps.valid and gps.fix_type >= 3)
-                              else "GPS reading not finite")
+            self._rejected = gps_rejection(gps)
             return
         interval = gps.time - self._last_fix_time
         self._last_fix_time = gps.time
@@ -348,7 +338,8 @@ class ComplementaryEstimator:
             self._history.clear()
             return
         fix = self._origin.to_ned(gps.lat_deg, gps.lon_deg, gps.alt_amsl)
-        past_p, past_v = self._estimate_at(frame.time - self._gps.value.delay_ms * 1e-3)
+        past_p, past_v = estimate_at(self._history, frame.time - self._gps.value.delay_ms * 1e-3,
+                                     (self._pos, self._vel))
         ep = (fix[0] - past_p[0], fix[1] - past_p[1])
         ev = (vel[0] - past_v[0], vel[1] - past_v[1], vel[2] - past_v[2])
         inav = self._inav.value
@@ -397,17 +388,6 @@ class ComplementaryEstimator:
         for i in range(3):
             b[i] = clamp(b[i] + d[i], -MAX_ACCEL_BIAS, MAX_ACCEL_BIAS)
 
-    def _estimate_at(self, t):
-        """Position and velocity estimated at time ``t`` (the latest if not in history)."""
-        if not self._history or t >= self._history[-1][0]:
-            return self._pos, self._vel
-        for entry in reversed(self._history):
-            if entry[0] <= t:
-                # The residual is taken against the past estimate; the caller applies
-                # the correction to the current one.
-                return entry[1], entry[2]
-        return self._history[0][1], self._history[0][2]
-
     # -- output -----------------------------------------------------------
     def _publish(self, frame: SensorFrame, gyro, dcm=None) -> NavState:
         q = self._q if self._q is not None else (1.0, 0.0, 0.0, 0.0)
@@ -440,6 +420,3 @@ class ComplementaryEstimator:
             return Health(True, False, self._rejected)
         return Health(True, True, "")
 
-
-def _finite3(v) -> bool:
-    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])

@@ -6,9 +6,11 @@ carries):
 * nominal state: attitude quaternion (body → NED), NED velocity and position,
   gyro bias and accelerometer bias (body axes), integrated with the IMU at the
   frame rate;
-* error state (15): attitude error ``δθ`` as a small rotation in NED
-  (``R_true = (I + [δθ×]) R``), ``δv``, ``δp``, ``δb_g``, ``δb_a``, with the
-  covariance ``P`` propagated as ``P ← F P Fᵀ + Q``;
+* error state (17): attitude error ``δθ`` as a small rotation in NED
+  (``R_true = (I + [δθ×]) R``), ``δv``, ``δp``, ``δb_g``, ``δb_a`` and the
+  horizontal wind ``δw`` (used only by the helicopter's rotor airspeed while GPS
+  is lost; otherwise uncorrelated and untouched), with the covariance ``P``
+  propagated as ``P ← F P Fᵀ + Q``;
 * measurements: GPS position and velocity (each fix compared with the estimate
   at the fix epoch, kept in a short history, so receiver latency does not bias a
   moving vehicle), barometric height (calibrated against the GPS altitude at the
@@ -25,6 +27,9 @@ Without GPS the filter dead-reckons; the position stays usable while its
 horizontal standard deviation is below ``EK_DR_POS_MAX``, then the position
 is declared lost (the flight code's EKF failsafe takes over). Events ("GPS
 lost", "GPS recovered") are queued for :meth:`ErrorStateEkf.drain_events`.
+A helicopter's dead reckoning is aided by the airspeed its rotor flapping
+implies (:mod:`~autopilot.flight.estimator.rotor_airspeed`, ``EK_FLAP_*``):
+the flight code hands the filter each command it sends (:meth:`ErrorStateEkf.set_controls`).
 
 Bad input is rejected sample by sample: non-finite IMU data (the filter coasts
 on the last good sample), frames whose time does not advance, non-finite or
@@ -46,20 +51,26 @@ import numpy as np
 from autopilot.flight.estimator.base import (
     EKF_FLAGS, EstimatorReport, Health, NavState,
 )
+from autopilot.flight.estimator.common import (
+    GRAVITY, baro_offset, centripetal_ned, compass_heading_error, estimate_at,
+    expected_specific_force, finite3, gps_rejection, level_attitude,
+)
+from autopilot.flight.estimator.rotor_airspeed import (
+    FILTER_TC, FLAP_PARAMS, WIND_TC, FlapParams, RotorAirspeed, cyclic_of,
+)
 from autopilot.flight.geo import GeoReference
 from autopilot.flight.paramsets import BoundParams
 from autopilot.flight.vecmath import (
-    cross3, dcm_from_quat, euler_from_quat, norm3, quat_from_euler, quat_integrate, quat_multiply,
-    quat_normalise, rotate, rotate_inverse, wrap_pi,
+    dcm_from_quat, euler_from_quat, norm3, quat_from_euler, quat_integrate, quat_multiply,
+    quat_normalise, rotate, rotate_inverse,
 )
 from autopilot.hal import SensorFrame
 from autopilot.params import ParamSpec, param_group
 
 __all__ = ["EkfParams", "EKF_PARAMS", "ErrorStateEkf", "skew", "quat_from_rotation_vector"]
 
-GRAVITY = 9.81
-N = 15                      # error states
-ATT, VEL, POS, BG, BA = 0, 3, 6, 9, 12
+N = 17                      # error states
+ATT, VEL, POS, BG, BA, WIND = 0, 3, 6, 9, 12, 15
 ALIGN_TIME = 2.0            # s of levelling after the first IMU sample before attitude is good
 LEVEL_NOISE = 0.5           # m/s², specific-force noise of the levelling measurement
 LEVEL_TOLERANCE = 1.0       # m/s²: |‖f‖ − g| beyond this means accelerating, no levelling
@@ -71,7 +82,6 @@ INIT_WAIT = 1.0             # s: initialise from whatever was collected (and no 
 IMU_TIMEOUT = 0.5           # s of bad IMU samples before attitude is unhealthy
 GPS_TIMEOUT = 1.0           # s without a fused fix before "GPS lost"
 BARO_TIMEOUT = 0.5          # s without baro before GPS altitude is fused for height
-BARO_CAL_SAMPLES = 50       # baro samples averaged for the baro-to-GPS offset
 GLITCH_RESET_TIME = 5.0     # s of gated GPS positions before the filter resets to GPS
 VEL_RESET_TIME = 1.0        # s of gated GPS velocities before velocity resets and attitude reopens
 REALIGN_TILT = math.radians(5.0)  # rad, tilt 1σ after a velocity reset
@@ -81,6 +91,9 @@ HISTORY_TIME = 0.6          # s of past estimates kept for delayed GPS fusion
 MAX_ACCEL_NORM = 16.0 * 9.81  # specific force beyond the sensor range is a fault
 MAX_GYRO_BIAS = 0.1         # rad/s, bias estimate limits (a larger one is a fault, not a bias)
 MAX_ACCEL_BIAS = 1.5        # m/s²
+WIND_UNKNOWN = 5.0          # m/s, 1σ of the wind states while they are not in use
+FIX_FRESH = 0.3             # s: a position fused this recently means GPS is aiding (5 Hz fixes)
+AID_PERIOD = 2.0 * FILTER_TC  # s between rotor-airspeed fusions: its error is correlated over its filter
 
 # MAV_SEVERITY for the queued events (the controller forwards them as STATUSTEXT).
 _WARNING, _INFO = 4, 6
@@ -104,6 +117,7 @@ class EkfParams:
     hgt_i_gate: float
     mag_i_gate: float
     dr_pos_max: float
+    wind_pnoise: float
 
 
 EKF_PARAMS = (
@@ -137,8 +151,10 @@ EKF_PARAMS = (
                   description="Compass innovation gate (standard deviations)"),
         ParamSpec("DR_POS_MAX", 30.0, "m", (1.0, 1000.0), increment=1.0,
                   description="Dead reckoning: horizontal position 1σ beyond which the position is lost"),
+        ParamSpec("WIND_PNOISE", 0.02, "m/s/s", (0.0, 2.0), increment=0.01, user="Advanced",
+                  description="Wind random walk, m/s/√s, at least (raised to the wander seen with GPS)"),
     ),
-)
+) + FLAP_PARAMS
 
 
 # -- pure maths -------------------------------------------------------------------
@@ -154,10 +170,6 @@ def quat_from_rotation_vector(rx: float, ry: float, rz: float) -> tuple[float, f
         return quat_normalise((1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz))
     s = math.sin(0.5 * angle) / angle
     return (math.cos(0.5 * angle), rx * s, ry * s, rz * s)
-
-
-def _finite3(v) -> bool:
-    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
 
 
 # -- the filter -------------------------------------------------------------------
@@ -183,6 +195,8 @@ class ErrorStateEkf:
         self._gps_params = BoundParams(params, GpsParams, "GPS_")
         self._history_len = int(rate * HISTORY_TIME) + 2
         self._eye = np.eye(N)
+        self._flap = BoundParams(params, FlapParams, "EK_FLAP_")
+        self._rotor = RotorAirspeed(self._flap)
         self.reset()
 
     # -- public -------------------------------------------------------------------
@@ -197,13 +211,26 @@ class ErrorStateEkf:
 
     @property
     def covariance(self) -> np.ndarray:
-        """A copy of the error-state covariance (15 × 15, order δθ δv δp δb_g δb_a)."""
+        """A copy of the error-state covariance (17 × 17, order δθ δv δp δb_g δb_a δw)."""
         return self.P.copy()
 
     @property
     def update_us(self) -> float:
         """Mean wall-clock cost of :meth:`update` so far (µs)."""
         return 1e6 * self._cpu / self._updates if self._updates else 0.0
+
+    @property
+    def rotor_airspeed(self) -> RotorAirspeed:
+        """The helicopter's rotor-flapping airspeed model (its learned wind and wander)."""
+        return self._rotor
+
+    def set_controls(self, command, airborne: bool) -> None:
+        """The actuator command just sent (held until the next frame), and whether flying.
+
+        A helicopter's cyclic drives the rotor-flapping airspeed used when GPS is
+        lost; anything else (a plane's surfaces, landed, disarmed) switches it off.
+        """
+        self._rotor.set_cyclic(cyclic_of(command) if airborne and command.armed else None)
 
     def drain_events(self) -> list[tuple[int, str]]:
         """Queued ``(MAV_SEVERITY, text)`` events since the last call."""
@@ -217,6 +244,9 @@ class ErrorStateEkf:
         self.p = [0.0, 0.0, 0.0]
         self.bg = [0.0, 0.0, 0.0]
         self.ba = [0.0, 0.0, 0.0]
+        self.wind = [0.0, 0.0]     # NED north, east (m/s): the rotor airspeed's, while GPS is lost
+        self._wind_active = False
+        self._wind_q = 0.0         # its random-walk variance per second
         self.P = np.zeros((N, N))
         self._F = np.eye(N)
         self._F[POS:POS + 3, VEL:VEL + 3] = 0.0  # filled with dt per step
@@ -246,6 +276,8 @@ class ErrorStateEkf:
         self._rejected = ""
         self._bad_time = ""
         self._events: deque = deque(maxlen=20)
+        self._rotor.reset()
+        self._aid_time = -math.inf
         self._cpu = 0.0
         self._updates = 0
         self._state = NavState(
@@ -282,7 +314,7 @@ class ErrorStateEkf:
         dt = min(dt, MAX_DT)
         self._time = t
         gyro, accel = frame.gyro, frame.accel
-        imu_ok = _finite3(gyro) and _finite3(accel) and \
+        imu_ok = finite3(gyro) and finite3(accel) and \
             accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2 < MAX_ACCEL_NORM ** 2
         if imu_ok:
             self._imu_bad_since = None
@@ -298,11 +330,16 @@ class ErrorStateEkf:
             return self._state
         if dt > 0.0:
             self._predict(gyro, accel, dt)
+            if self._rotor.running:
+                bg = self.bg
+                self._rotor.update(dt, (gyro[0] - bg[0], gyro[1] - bg[1], gyro[2] - bg[2]),
+                                   rotate_inverse(dcm_from_quat(self.q), self.v))
         if imu_ok and t - self._align_start < ALIGN_TIME:
             # Levelling only while aligning: in flight a rotor's thrust stays along the
             # shaft, so the accelerometers read "level" whatever the tilt.
             self._fuse_level(gyro, accel, LEVEL_NOISE)
         self._fuse_gps(frame)
+        self._fuse_rotor(t, dt)
         self._fuse_baro(t, frame.baro_alt)
         self._fuse_mag(t, frame.mag)
         self._history.append((t, tuple(self.p), tuple(self.v)))
@@ -334,7 +371,7 @@ class ErrorStateEkf:
             return
         samples = self._init_samples or [(accel, gyro, mag)]
         a = np.mean([s[0] for s in samples], axis=0)
-        mags = [s[2] for s in samples if _finite3(s[2])]
+        mags = [s[2] for s in samples if finite3(s[2])]
         m = tuple(np.mean(mags, axis=0)) if mags else mag
         self._initialise(t, tuple(a), m)
         if have_fix and math.hypot(*gps.vel_ned) > LEVEL_SPEED_MAX:
@@ -346,15 +383,9 @@ class ErrorStateEkf:
 
     def _initialise(self, t, accel, mag) -> None:
         """Level from the accelerometers, heading from the compass (vehicle assumed unaccelerated)."""
-        roll = math.atan2(-accel[1], -accel[2])
-        pitch = math.atan2(accel[0], math.hypot(accel[1], accel[2]))
-        yaw, yaw_sd = 0.0, math.pi
-        if self._compass.value.use and _finite3(mag):
-            level = dcm_from_quat(quat_from_euler(roll, pitch, 0.0))
-            m = rotate(level, mag)
-            if math.hypot(m[0], m[1]) > 1e-12:
-                yaw = wrap_pi(self._compass.value.dec - math.atan2(m[1], m[0]))
-                yaw_sd = math.radians(5.0)
+        compass = self._compass.value
+        roll, pitch, yaw = level_attitude(accel, mag, compass.use, compass.dec)
+        yaw, yaw_sd = (0.0, math.pi) if yaw is None else (yaw, math.radians(5.0))
         self.q = quat_from_euler(roll, pitch, yaw)
         # Alignment counts from the first sample, so waiting for quiet samples or a
         # fix does not lengthen it.
@@ -366,6 +397,7 @@ class ErrorStateEkf:
         d[POS:POS + 3] = 10.0 ** 2
         d[BG:BG + 3] = 0.01 ** 2
         d[BA:BA + 3] = 0.2 ** 2
+        d[WIND:WIND + 2] = WIND_UNKNOWN ** 2  # kept positive so the H∞ recursion's Cholesky test holds
         self.P = np.diag(d)
 
     def _predict(self, gyro, accel, dt) -> None:
@@ -393,6 +425,9 @@ class ErrorStateEkf:
             self._q_diag = self._process_noise(dt)
         P = F @ self.P @ F.T
         P[np.diag_indices(N)] += self._q_diag
+        if self._wind_active:
+            P[WIND, WIND] += self._wind_q * dt
+            P[WIND + 1, WIND + 1] += self._wind_q * dt
         self.P = 0.5 * (P + P.T)
 
     def _process_noise(self, dt) -> np.ndarray:
@@ -440,6 +475,11 @@ class ErrorStateEkf:
 
     def _inject(self, dx: np.ndarray) -> None:
         """Move the error-state correction into the nominal state."""
+        # The rotor airspeed is compared with the *filtered* velocity estimate: a
+        # correction is an error the estimate had all along, so it moves the
+        # filtered copy too (else the same error would be corrected again each fusion).
+        if self._rotor.running:
+            self._rotor.shift_velocity(rotate_inverse(dcm_from_quat(self.q), dx[VEL:VEL + 3]))
         dq = quat_from_rotation_vector(float(dx[0]), float(dx[1]), float(dx[2]))
         self.q = quat_normalise(quat_multiply(dq, self.q))  # global (NED) error: left product
         for i in range(3):
@@ -447,6 +487,9 @@ class ErrorStateEkf:
             self.p[i] += float(dx[POS + i])
             self.bg[i] = min(MAX_GYRO_BIAS, max(-MAX_GYRO_BIAS, self.bg[i] + float(dx[BG + i])))
             self.ba[i] = min(MAX_ACCEL_BIAS, max(-MAX_ACCEL_BIAS, self.ba[i] + float(dx[BA + i])))
+        if self._wind_active:
+            self.wind[0] += float(dx[WIND])
+            self.wind[1] += float(dx[WIND + 1])
 
     def _fuse_level(self, gyro, accel, noise) -> None:
         """Alignment: the specific force of an unaccelerated vehicle is −g (tilt and accel bias).
@@ -462,8 +505,8 @@ class ErrorStateEkf:
         # Expected: gravity plus the centripetal acceleration ω × v of the current
         # motion (a pitching or turning aircraft at launch), once a fix gave v.
         w = (gyro[0] - bg[0], gyro[1] - bg[1], gyro[2] - bg[2])
-        cen = rotate(r, cross3(w, rotate_inverse(r, self.v))) if self._origin is not None else (0.0, 0.0, 0.0)
-        expected = (cen[0], cen[1], cen[2] - GRAVITY)
+        cen = centripetal_ned(r, w, self.v) if self._origin is not None else (0.0, 0.0, 0.0)
+        expected = expected_specific_force(cen)
         if norm3(self.v) > LEVEL_SPEED_MAX or abs(norm3(f) - norm3(expected)) > LEVEL_TOLERANCE or \
                 w[0] ** 2 + w[1] ** 2 + w[2] ** 2 > LEVEL_RATE_MAX ** 2:
             return
@@ -481,8 +524,7 @@ class ErrorStateEkf:
             return
         self._last_fix_time = gps.time
         if not gps.usable:
-            self._rejected = ("GPS has no 3D fix" if not (gps.valid and gps.fix_type >= 3)
-                              else "GPS reading not finite")
+            self._rejected = gps_rejection(gps)
             return
         t = frame.time
         epoch = min(gps.time, t) - self._gps_params.value.delay_ms * 1e-3
@@ -490,7 +532,7 @@ class ErrorStateEkf:
             self._set_origin(gps, t - epoch)
             return
         fix = self._origin.to_ned(gps.lat_deg, gps.lon_deg, gps.alt_amsl)
-        past_p, past_v = self._estimate_at(epoch)
+        past_p, past_v = estimate_at(self._history, epoch, (self.p, self.v))
         k = self._p.value
         interval = min(1.0, max(0.0, t - self._last_fused))
         # Velocity (3) and horizontal position (2), compared at the fix epoch; GPS
@@ -540,7 +582,70 @@ class ErrorStateEkf:
         self._last_fused = t
         if self._gps_lost:
             self._gps_lost = False
+            self._stop_wind()
             self._events.append((_INFO, f"GPS recovered ({self.kind})"))
+
+    def _fuse_rotor(self, t, dt) -> None:
+        """Rotor-flapping airspeed: learn the wind while GPS is fused, fuse airspeed + wind once lost.
+
+        Innovation: the airspeed plus the wind state against the (equally filtered)
+        body-axis velocity estimate, ``y = Rᵀ(δv − δw)`` in body x and y.
+        """
+        rotor = self._rotor
+        if self._origin is None or not rotor.running:
+            return
+        r = dcm_from_quat(self.q)
+        if t - self._last_fused <= FIX_FRESH:
+            rotor.learn_wind(dt, r)
+            return
+        if not self._wind_active:
+            # Not ready when GPS went (turning, say): start once it is, the wind then older.
+            if not (self._gps_lost and self._start_wind(t - self._last_fused)):
+                return
+            self._events.append((_INFO, f"{self.kind}: dead reckoning on rotor airspeed"))
+        if t - self._aid_time < AID_PERIOD - 1e-9:
+            return
+        air = rotor.airspeed()
+        if air is None:
+            return
+        self._aid_time = t
+        est = rotor.filtered_velocity()
+        wn, we = self.wind
+        z = (air[0] + r[0] * wn + r[3] * we, air[1] + r[1] * wn + r[4] * we)
+        # Body x and y components of the NED velocity error (columns of R), less the wind's.
+        idx = (VEL, VEL + 1, VEL + 2, WIND, WIND + 1)
+        rows = [(idx, (r[0], r[3], r[6], -r[0], -r[3])), (idx, (r[1], r[4], r[7], -r[1], -r[4]))]
+        # The airspeed is filtered, the wind state is not: in gusts the two differ by
+        # what the wind moved within the filter's delay (2 FILTER_TC).
+        var = self._flap.value.m_nse ** 2 + self._wind_q * 2.0 * FILTER_TC
+        dx, ratio = self._fuse_rows(rows, [z[0] - est[0], z[1] - est[1]], [var, var],
+                                    self._p.value.vel_i_gate)
+        self._ratios["vel"] = math.sqrt(ratio)
+        if dx is not None:
+            self._inject(dx)
+
+    def _start_wind(self, age: float) -> bool:
+        """GPS lost ``age`` s ago: the rotor's learned wind into the wind states (False: not available)."""
+        rotor = self._rotor
+        if not (rotor.enabled and rotor.wind_ready and rotor.airspeed() is not None
+                and rotor.wind_noise <= self._flap.value.w_max):
+            return False  # no rotor model, not flying steadily, or gusts: plain dead reckoning
+        q = max(self._p.value.wind_pnoise, rotor.wind_noise) ** 2
+        self._wind_q = q
+        self.wind = list(rotor.wind)
+        self._clear_wind_covariance(q * (WIND_TC + age))  # it may have moved within the average, and since
+        self._wind_active = True
+        return True
+
+    def _stop_wind(self) -> None:
+        self._wind_active = False
+        self._clear_wind_covariance(WIND_UNKNOWN ** 2)
+
+    def _clear_wind_covariance(self, variance: float) -> None:
+        P = self.P
+        P[WIND:WIND + 2, :] = 0.0
+        P[:, WIND:WIND + 2] = 0.0
+        P[WIND, WIND] = P[WIND + 1, WIND + 1] = variance
 
     def _reopen_attitude(self) -> None:
         P = self.P
@@ -582,28 +687,13 @@ class ErrorStateEkf:
         P[POS, POS] = P[POS + 1, POS + 1] = k.posne_m_nse ** 2
         P[POS + 2, POS + 2] = k.alt_m_nse ** 2
 
-    def _estimate_at(self, t):
-        """Position and velocity estimated at time ``t`` (the oldest kept if older)."""
-        h = self._history
-        if not h or t >= h[-1][0]:
-            return self.p, self.v
-        for entry in reversed(h):
-            if entry[0] <= t:
-                # The residual is against the past estimate; the correction goes to
-                # the present one (the cheap form of delayed fusion).
-                return entry[1], entry[2]
-        return h[0][1], h[0][2]
-
     def _fuse_baro(self, t, baro_alt) -> None:
         if not math.isfinite(baro_alt) or baro_alt == self._baro_last or self._origin is None:
             return  # missing, or the held copy of a sample already fused
         self._baro_last = baro_alt
         self._baro_time = t
-        if len(self._baro_samples) < BARO_CAL_SAMPLES:
-            # Offset between the baro and the GPS-referenced origin, averaged while
-            # the vehicle is near where the origin was set.
-            self._baro_samples.append(baro_alt - (self._origin.alt_amsl - self.p[2]))
-            self._baro_offset = sum(self._baro_samples) / len(self._baro_samples)
+        self._baro_offset = baro_offset(self._baro_samples, self._baro_offset, baro_alt,
+                                        self._origin.alt_amsl, self.p[2])
         k = self._p.value
         down = self._origin.alt_amsl - (baro_alt - self._baro_offset)
         dx, ratio = self._fuse_rows([((POS + 2,), (1.0,))], [down - self.p[2]], [k.alt_m_nse ** 2],
@@ -613,14 +703,14 @@ class ErrorStateEkf:
             self._inject(dx)
 
     def _fuse_mag(self, t, mag) -> None:
-        if not self._compass.value.use or not _finite3(mag) or t - self._mag_time < MAG_PERIOD - 1e-9:
+        if not self._compass.value.use or not finite3(mag) or t - self._mag_time < MAG_PERIOD - 1e-9:
             return
-        m = rotate(dcm_from_quat(self.q), mag)
-        if math.hypot(m[0], m[1]) < 1e-3 * math.sqrt(m[0] ** 2 + m[1] ** 2 + m[2] ** 2) + 1e-15:
+        y = compass_heading_error(dcm_from_quat(self.q), mag, self._compass.value.dec,
+                                  1e-3 * norm3(mag) + 1e-15)
+        if y is None:
             return  # field (nearly) vertical: no heading information
         self._mag_time = t
         k = self._p.value
-        y = wrap_pi(self._compass.value.dec - math.atan2(m[1], m[0]))
         # Heading corrects yaw only (δθ_z), as EKF3's yaw fusion: with the field dipping
         # 63° a tilt error shifts the levelled field's heading by twice as much, and
         # letting the compass "explain" that through tilt drags roll and pitch along
@@ -633,7 +723,9 @@ class ErrorStateEkf:
     def _check_gps_timeout(self, t) -> None:
         if self._origin is not None and not self._gps_lost and t - self._last_fused > GPS_TIMEOUT:
             self._gps_lost = True
-            self._events.append((_WARNING, f"GPS lost: dead reckoning ({self.kind})"))
+            aided = self._start_wind(t - self._last_fused)
+            how = "dead reckoning on rotor airspeed" if aided else "dead reckoning"
+            self._events.append((_WARNING, f"GPS lost: {how} ({self.kind})"))
 
     # -- output -------------------------------------------------------------------
     def _position_sd(self) -> float:

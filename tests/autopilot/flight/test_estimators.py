@@ -1,4 +1,4 @@
-"""The EKF and H∞ navigation filters: accuracy in flight, GPS outage, bad input.
+"""The EKF and H∞ navigation filters: accuracy in flight, GPS outage, rotor airspeed, bad input.
 
 Errors are taken against the simulator's truth. Positions are compared in the
 simulator's frame twice: as they are (``abs``, including the GPS receiver's own
@@ -16,9 +16,11 @@ from autopilot.flight import FlightController, flight_param_groups
 from autopilot.flight.estimator import (
     EKF_FLAGS, ErrorStateEkf, HInfinityFilter, make_estimator,
 )
+from autopilot.flight.estimator.rotor_airspeed import FlapParams, RotorAirspeed, cyclic_of
 from autopilot.flight.geo import GeoReference
-from autopilot.flight.vecmath import euler_from_quat, wrap_pi
-from autopilot.hal import GpsReading, SensorFrame
+from autopilot.flight.paramsets import BoundParams
+from autopilot.flight.vecmath import dcm_from_quat, euler_from_quat, wrap_pi
+from autopilot.hal import HELI_CHANNELS, PLANE_CHANNELS, ActuatorCommand, GpsReading, SensorFrame
 from autopilot.params import ParamStore
 from autopilot.runner import Runner, RunnerConfig
 
@@ -61,6 +63,7 @@ def turn_on_the_spot(fc, yaw) -> bool:
     return fc.set_position_target(p[0], p[1], p[2], None, None, None, yaw).ok
 
 
+@pytest.mark.timeout(30)
 def test_default_estimator_is_the_ekf_and_selectable_by_parameter():
     params = ParamStore(flight_param_groups("heli"))
     assert int(params.get("AHRS_EKF_TYPE")) == 2
@@ -74,6 +77,7 @@ def test_default_estimator_is_the_ekf_and_selectable_by_parameter():
     assert isinstance(FlightController("heli", params).estimator, HInfinityFilter)
 
 
+@pytest.mark.timeout(120)
 @pytest.mark.parametrize("kind", ["ekf", "hinf"])
 def test_heli_hover_attitude_and_position_against_truth(kind):
     runner = heli_ready(kind, seed=3, wind="dryden:light")
@@ -95,6 +99,7 @@ def test_heli_hover_attitude_and_position_against_truth(kind):
     assert np.all(rms(pos)[:2] < 1.5)  # horizontally the receiver's drift is 0.5 m 1σ per axis
 
 
+@pytest.mark.timeout(120)
 @pytest.mark.parametrize("kind", ["ekf", "hinf"])
 def test_plane_circuit_attitude_and_position_against_truth(kind):
     runner = Runner(RunnerConfig(frame="plane", links=(), lockstep=True, seed=12, airborne=True,
@@ -111,8 +116,13 @@ def test_plane_circuit_attitude_and_position_against_truth(kind):
     assert np.all(rms(est) < 1.0)
 
 
-def test_gps_outage_in_loiter_dead_reckons_and_recovers():
-    runner = heli_ready("param", seed=21)
+def gps_outage_in_loiter(runner, seconds=30.0):
+    """Hover in LOITER, cut the GPS for ``seconds``, restore it and hold 20 s more.
+
+    Returns the hold point (true NED) and, every 0.1 s of the outage, the true
+    horizontal distance from it and the true tilt (deg); then the distance 20 s
+    after the GPS came back.
+    """
     fc = runner.flight
     assert fc.set_mode(4).ok and fc.arm().ok and fc.takeoff(10.0).ok
     assert runner.run_until(lambda r: not fc.mode.taking_off, timeout=30.0)
@@ -124,13 +134,11 @@ def test_gps_outage_in_loiter_dead_reckons_and_recovers():
     runner.set_gps_enabled(False)
     assert runner.params.get("SIM_GPS_DISABLE") == 1
     drift, tilt = [], []
-    for _ in range(300):
+    for _ in range(int(round(seconds / (10 * runner.dt_control)))):
         runner.step(10)
         drift.append(math.dist(runner.true_position_ned[:2], hold[:2]))
         r, p, _ = euler_from_quat(runner.true_quaternion)
         tilt.append(math.degrees(max(abs(r), abs(p))))
-    texts = [text for _, _, text in fc.messages]
-    assert any("GPS lost" in t for t in texts)
     assert fc.mode.name == "LOITER", fc.messages  # dead reckoning kept the position usable
     assert fc.estimator.report.dead_reckoning
     # The filter knows how far off it may be: the drift is within its 3σ.
@@ -139,14 +147,90 @@ def test_gps_outage_in_loiter_dead_reckons_and_recovers():
     assert runner.run_until(lambda r: any("GPS recovered" in t for _, _, t in fc.messages), timeout=5.0)
     runner.run_for(20.0)
     back = math.dist(runner.true_position_ned[:2], hold[:2])
+    assert fc.armed and fc.mode.name == "LOITER"
+    return drift, tilt, back
+
+
+@pytest.mark.timeout(120)
+def test_gps_outage_in_loiter_holds_within_10_m_on_rotor_airspeed():
+    runner = heli_ready("param", seed=21)
+    drift, tilt, back = gps_outage_in_loiter(runner)
+    texts = [text for _, _, text in runner.flight.messages]
     print(f"\nGPS outage 30 s in LOITER: drift max {max(drift):.2f} m (at the end {drift[-1]:.2f} m), "
           f"max tilt {max(tilt):.1f} deg; 20 s after recovery {back:.2f} m from the hold point")
-    assert max(tilt) < 15.0  # upright
-    # The brief's target was 10 m; pure inertial dead reckoning on this IMU drifts
-    # ~13 m in 30 s (the residual gyro bias tilts the estimate): see docs/ESTIMATION.md.
-    assert max(drift) < 20.0
-    assert back < 2.0
-    assert fc.armed and fc.mode.name == "LOITER"
+    # Pure inertial dead reckoning on this IMU drifts 3-23 m in 30 s (seed 21: 11.5 m); the
+    # rotor-flapping airspeed holds the velocity (docs/ESTIMATION.md).
+    assert any("GPS lost: dead reckoning on rotor airspeed" in t for t in texts), texts
+    assert max(drift) < 10.0
+    assert max(tilt) < 15.0  # upright throughout
+    assert back < 1.5
+
+
+@pytest.mark.timeout(120)
+def test_gps_outage_in_gusts_falls_back_to_inertial_dead_reckoning():
+    # In light Dryden turbulence the wind wanders faster than an INS drifts: the learned
+    # wander exceeds EK_FLAP_W_MAX, so the airspeed is not used (it would mislead).
+    runner = heli_ready("param", seed=21, wind="dryden:light")
+    drift, tilt, back = gps_outage_in_loiter(runner)
+    texts = [text for _, _, text in runner.flight.messages]
+    rotor = runner.flight.estimator.rotor_airspeed
+    print(f"\nGPS outage 30 s in LOITER, light turbulence: wind wander {rotor.wind_noise:.2f} m/s/√s, "
+          f"drift max {max(drift):.2f} m, max tilt {max(tilt):.1f} deg; after recovery {back:.2f} m")
+    assert rotor.wind_noise > runner.params.get("EK_FLAP_W_MAX")
+    assert any(t == "GPS lost: dead reckoning (EKF)" for t in texts), texts
+    assert max(tilt) < 15.0
+    assert back < 1.5
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize("velocity", [(1.0, 0.0), (0.0, -1.0), (2.0, 1.5), (-3.0, 0.5)])
+def test_rotor_airspeed_reproduces_the_simulated_rotor_in_trim(velocity):
+    """The default EK_FLAP_* rotor read at the simulator's trim points gives back their airspeed.
+
+    And why the accelerometers cannot: the trimmed specific force hardly moves with speed.
+    """
+    from sim.helicopter.trim import trim_flight
+
+    params = ParamStore(flight_param_groups("heli"))
+    rotor = RotorAirspeed(BoundParams(params, FlapParams, "EK_FLAP_"))
+    hover, trim = trim_flight(velocity_body=(0.0, 0.0, 0.0)), trim_flight(velocity_body=(*velocity, 0.0))
+    lat, lon = float(trim.command[0]), float(trim.command[1])
+    rotor.set_cyclic(cyclic_of(ActuatorCommand((lat, lon, 0.3, 0.0), HELI_CHANNELS, True)))
+    assert rotor.airspeed() is None  # not settled yet
+    for _ in range(600):
+        rotor.update(0.01, (0.0, 0.0, 0.0), (*velocity, 0.0))
+    u, v = rotor.airspeed()
+    assert u == pytest.approx(velocity[0], abs=0.02 + 0.02 * abs(velocity[0]))
+    assert v == pytest.approx(velocity[1], abs=0.02 + 0.02 * abs(velocity[1]))
+    speed = math.hypot(*velocity)
+    tilt_change = abs(trim.pitch - hover.pitch) + abs(trim.roll - hover.roll)
+    # The trimmed specific force moves by a few hundredths of m/s² per m/s: less than an
+    # accelerometer's turn-on bias (0.05 m/s²), so drag fusion has nothing to go on.
+    assert 9.81 * tilt_change < 0.01 * speed ** 2 + 0.03 * speed
+    # Not a helicopter's command, landed, disarmed: no airspeed.
+    assert cyclic_of(ActuatorCommand((0.0, 0.0, 0.5, 0.0), PLANE_CHANNELS, True)) is None
+    rotor.set_cyclic(None)
+    assert rotor.airspeed() is None
+
+
+@pytest.mark.timeout(30)
+def test_wind_wander_is_learned_calm_and_gusty():
+    """Steady wind reads as calm; a random-walk wind of 0.3 m/s/√s reads as that, within ×2."""
+    params = ParamStore(flight_param_groups("heli"))
+    gate = params.get("EK_FLAP_W_MAX")
+    rng = np.random.default_rng(4)
+    level = dcm_from_quat((1.0, 0.0, 0.0, 0.0))
+    for q, expect in ((0.0, (0.0, 0.2 * gate)), (0.3, (0.15, 0.6))):
+        rotor = RotorAirspeed(BoundParams(params, FlapParams, "EK_FLAP_"))
+        rotor.set_cyclic((0.0, 0.0))  # zero airspeed: the ground velocity is the wind
+        wind = np.array([2.0, -1.0])
+        for _ in range(6000):  # 60 s, all of it with GPS
+            wind += q * math.sqrt(0.01) * rng.standard_normal(2)
+            rotor.update(0.01, (0.0, 0.0, 0.0), (wind[0], wind[1], 0.0))
+            rotor.learn_wind(0.01, level)
+        assert rotor.wind_ready
+        assert expect[0] <= rotor.wind_noise <= expect[1], (q, rotor.wind_noise)
+        assert rotor.wind == pytest.approx(list(wind), abs=0.1 + 2.0 * q)
 
 
 def make(kind="ekf"):
@@ -160,6 +244,7 @@ def feed(est, t0, n, **kwargs):
     return state
 
 
+@pytest.mark.timeout(30)
 @pytest.mark.parametrize("kind", ["ekf", "hinf"])
 def test_bad_input_is_rejected_flagged_and_survived(kind):
     est = make(kind)
@@ -209,6 +294,7 @@ def test_bad_input_is_rejected_flagged_and_survived(kind):
     assert est.report.flags & EKF_FLAGS["gps_glitching"] and est.report.pos_horiz_ratio > 1.0
 
 
+@pytest.mark.timeout(30)
 def test_flight_controller_reports_estimator_status():
     from autopilot.mavlink.messages import build_ekf_status_report, build_sys_status
 
@@ -229,6 +315,7 @@ def test_flight_controller_reports_estimator_status():
     assert not build_ekf_status_report(status).flags & EKF_FLAGS["attitude"]
 
 
+@pytest.mark.timeout(60)
 def test_update_cost_is_fit_for_100_hz():
     for cls in (ErrorStateEkf, HInfinityFilter):
         est = cls(ParamStore(flight_param_groups("heli")))
