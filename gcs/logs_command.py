@@ -59,9 +59,12 @@ async def run(args, vehicle):
     return 0
 
 
-async def download_and_save(vehicle, log_id=None, out=None, verify=True):
-    """Download `log_id` (None: latest) with progress on stderr; returns (path, LogDownload)."""
-    download = await vehicle.logs.download(log_id, progress=_progress(), verify=verify)
+async def download_and_save(vehicle, log_id=None, out=None, verify=True, progress=None):
+    """Download `log_id` (None: latest); returns (path, LogDownload).
+
+    ``progress(done, total)`` (bytes) defaults to lines on stderr.
+    """
+    download = await vehicle.logs.download(log_id, progress=progress or _progress(), verify=verify)
     path = LogClient.save(download, out, vehicle.system_id)
     return path, download
 

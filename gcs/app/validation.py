@@ -6,8 +6,9 @@ under the field; nothing is sent to a vehicle until every field of a form passes
 
 import math
 import re
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
+from gcs.excitation import ExcitationSpec, ExcitationSpecError
 from gcs.link.codec import mavlink
 from gcs.mission_item import is_global_frame
 from gcs.services.param import (ParamEncoding, ParamValueError, encode_param_value,
@@ -15,7 +16,7 @@ from gcs.services.param import (ParamEncoding, ParamValueError, encode_param_val
 
 __all__ = ["InputError", "parse_number", "parse_int", "parse_go_to", "parse_mission_fields",
            "parse_param_value", "MISSION_FIELDS", "command_number", "frame_number",
-           "ExcitationRequest", "parse_excitation", "EXCITATION_AXES", "EXCITATION_SIGNALS"]
+           "parse_excitation", "EXCITATION_FORM_FIELDS"]
 
 # editable fields of a mission item, in form order
 MISSION_FIELDS = ("command", "frame", "param1", "param2", "param3", "param4", "x", "y", "z")
@@ -172,55 +173,41 @@ def parse_param_value(text, param):
     return value
 
 
-# excitation form: axis and signal choices (the names later issues' SID_* params use)
-EXCITATION_AXES = ("roll", "pitch", "yaw", "collective", "throttle")
-EXCITATION_SIGNALS = ("chirp", "doublet", "3211", "multisine")
+# the excitation form's fields: ExcitationSpec field → form field (its errors name these)
+EXCITATION_FORM_FIELDS = {"axis": "axis", "level": "level", "signal": "signal",
+                          "magnitude": "magnitude", "f_start_hz": "f_start", "f_stop_hz": "f_stop",
+                          "record_s": "duration", "fade_in_s": "fade_in", "fade_out_s": "fade_out"}
 
 
-@dataclass(frozen=True)
-class ExcitationRequest:
-    """A checked excitation request from the tuning form.
+class _SpecInputError(InputError):
+    """An `ExcitationSpec` check: its message already names the field and the SID_ parameter."""
 
-    Attributes
-    ----------
-    axis, signal : str
-    magnitude : float
-        Fraction of full command, 0..1.
-    f_start, f_stop : float
-        Hz (chirp and multisine).
-    duration, fade : float
-        s.
-    """
-
-    axis: str
-    signal: str
-    magnitude: float
-    f_start: float
-    f_stop: float
-    duration: float
-    fade: float
+    def __init__(self, field, message):
+        super().__init__(field, message)
+        self.args = (message,)
 
 
-def parse_excitation(texts):
-    """An `ExcitationRequest` from the form's texts (name → text).
+def parse_excitation(texts, heli=True):
+    """An `ExcitationSpec` from the form's texts (form field → text), checked.
+
+    The numbers are parsed here; every consistency rule is `ExcitationSpec.sid_values`'s
+    (the one the command line applies). A blank fade_in or fade_out takes the default.
 
     Raises
     ------
     InputError
     """
-    axis = (texts.get("axis") or "").strip()
-    if axis not in EXCITATION_AXES:
-        raise InputError("axis", f"choose one of {', '.join(EXCITATION_AXES)}")
-    signal = (texts.get("signal") or "").strip()
-    if signal not in EXCITATION_SIGNALS:
-        raise InputError("signal", f"choose one of {', '.join(EXCITATION_SIGNALS)}")
-    magnitude = parse_number(texts.get("magnitude"), "magnitude", 0.001, 1.0)
-    f_start = parse_number(texts.get("f_start"), "f_start", 0.01, 50.0)
-    f_stop = parse_number(texts.get("f_stop"), "f_stop", 0.01, 50.0)
-    if signal in ("chirp", "multisine") and f_stop <= f_start:
-        raise InputError("f_stop", f"must be above f_start ({f_start:g} Hz)")
-    duration = parse_number(texts.get("duration"), "duration", 1.0, 600.0)
-    fade = parse_number(texts.get("fade"), "fade", 0.0, 60.0)
-    if 2 * fade >= duration:
-        raise InputError("fade", f"fade in + out must be shorter than the duration ({duration:g} s)")
-    return ExcitationRequest(axis, signal, magnitude, f_start, f_stop, duration, fade)
+    numbers = {}
+    for field in ("magnitude", "f_start_hz", "f_stop_hz", "record_s", "fade_in_s", "fade_out_s"):
+        name = EXCITATION_FORM_FIELDS[field]
+        text = (texts.get(name) or "").strip()
+        optional = field in ("fade_in_s", "fade_out_s")
+        numbers[field] = None if optional and not text else parse_number(text, name)
+    spec = ExcitationSpec(axis=(texts.get("axis") or "").strip(),
+                          level=(texts.get("level") or "").strip(),
+                          signal=(texts.get("signal") or "").strip(), **numbers)
+    try:
+        spec.sid_values(heli, EXCITATION_FORM_FIELDS)
+    except ExcitationSpecError as exc:
+        raise _SpecInputError(EXCITATION_FORM_FIELDS.get(exc.field, exc.field), str(exc)) from None
+    return spec

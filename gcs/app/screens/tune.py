@@ -1,8 +1,14 @@
-"""`TuneScreen`: excitation and gain tuning (plug-in points filled by later issues).
+"""`TuneScreen`: excitation (system identification) and gain tuning.
 
-The forms are complete and checked; Start asks the vehicle for its SID_* parameters and
-says clearly when it has none. Gains load from a .param file, are shown as a diff with
-the vehicle's values and are uploaded after confirmation.
+The excitation form offers what the selected vehicle flies (helicopter roll, pitch,
+yaw at angle, rate or mixer level and collective; plane aileron, elevator, rudder
+and altitude), with the magnitude's unit for the chosen axis. It is checked by the
+same `ExcitationSpec` rules as ``gcs excite``; Start asks for confirmation (the
+aircraft moves), then `gcs.excitation.run_excitation` runs in a worker, the progress
+bar follows the vehicle's clock and the outcome (finished, or aborted with the
+vehicle's reason) is shown here and in the messages log. Abort sends aux 184 low.
+Afterwards the on-board log can be downloaded. Gains load from a .param file, are
+shown as a diff with the vehicle's values and are uploaded after confirmation.
 """
 
 from textual import on, work
@@ -12,18 +18,25 @@ from textual.widgets import (Button, DataTable, Footer, Header, Input, Label, Pr
 
 from gcs.app.screens.base import SectionScreen
 from gcs.app.screens.confirm_arm import ConfirmScreen
-from gcs.app.validation import (EXCITATION_AXES, EXCITATION_SIGNALS, InputError,
-                                parse_excitation)
+from gcs.app.session import in_flight
+from gcs.app.validation import InputError, parse_excitation
 from gcs.app.widgets.messages_panel import MessagesPanel
 from gcs.app.widgets.param_table import format_param
+from gcs.excitation import (HELI_AXES, PLANE_AXES, SIGNAL_TYPES, ExcitationSpecError,
+                            input_levels, magnitude_unit, resolve_axis)
 
-__all__ = ["TuneScreen", "EXCITATION_FIELDS", "NOT_AVAILABLE", "NOT_WIRED"]
+__all__ = ["TuneScreen", "EXCITATION_FIELDS", "NOT_AVAILABLE", "NOT_FLYING"]
 
-# numeric fields of the excitation form with their defaults
-EXCITATION_FIELDS = (("magnitude", "0.1"), ("f_start", "0.5"), ("f_stop", "10"),
-                     ("duration", "30"), ("fade", "2"))
+# numeric fields of the excitation form, (name, label, default) in form rows; a blank
+# fade takes the default of gcs.excitation.ExcitationSpec
+EXCITATION_FIELDS = (("magnitude", "magnitude", "10"), ("f_start", "f_start Hz", "0.5"),
+                     ("f_stop", "f_stop Hz", "5"), ("duration", "duration s", "30"),
+                     ("fade_in", "fade_in s", ""), ("fade_out", "fade_out s", ""))
+_ROWS = (("magnitude",), ("f_start", "f_stop"), ("duration", "fade_in", "fade_out"))
+# a magnitude that suits each unit, offered while the user has not typed one
+_DEFAULT_MAGNITUDE = {"deg": "5", "deg/s": "10", "-1..1": "0.05", "m": "5", "": "10"}
 NOT_AVAILABLE = "excitation is not available on this vehicle yet (it has no SID_* parameters)"
-NOT_WIRED = "the vehicle has SID_* parameters, but the app's excitation service is not wired yet"
+NOT_FLYING = "excitation needs a flying vehicle (armed, in the air, holding position)"
 
 
 def _show(value):
@@ -31,26 +44,60 @@ def _show(value):
 
 
 class TuneScreen(SectionScreen):
-    """Excitation, identified model and gains."""
+    """Excitation, identified model and gains.
+
+    Attributes
+    ----------
+    heli : bool
+        The form offers helicopter axes (else plane axes): the selected vehicle's type.
+    running : bool
+        An excitation started here is running.
+    outcome : ExcitationOutcome or None
+        How the last one ended.
+    """
+
+    heli = True
+    running = False
+    outcome = None
+    _unit = "deg/s"
+    _abort_text = ""
 
     def compose(self):
+        fields = {name: (label, default) for name, label, default in EXCITATION_FIELDS}
         yield Header()
         with Horizontal(id="tune-main"):
             with Vertical(id="excitation", classes="panel"):
                 yield Label("excitation", classes="title")
-                yield Select([(a, a) for a in EXCITATION_AXES], value="roll", allow_blank=False,
-                             id="exc-axis")
-                yield Select([(s, s) for s in EXCITATION_SIGNALS], value="chirp",
-                             allow_blank=False, id="exc-signal")
-                for name, default in EXCITATION_FIELDS:
+                with Horizontal(classes="field"):
+                    yield Label("axis")
+                    yield Select([(a, a) for a in HELI_AXES], value="roll", allow_blank=False,
+                                 id="exc-axis")
+                    yield Label("input")
+                    yield Select([(x, x) for x in input_levels("roll", True)], value="rate",
+                                 allow_blank=False, id="exc-level")
+                with Horizontal(classes="field"):
+                    yield Label("signal")
+                    yield Select([(s, s) for s in SIGNAL_TYPES], value="chirp",
+                                 allow_blank=False, id="exc-signal")
+                for row in _ROWS:
                     with Horizontal(classes="field"):
-                        yield Label(name)
-                        yield Input(default, id=f"exc-{name}")
+                        for name in row:
+                            label, default = fields[name]
+                            yield Label(label)
+                            yield Input(default, placeholder="auto" if name.startswith("fade") else "",
+                                        id=f"exc-{name}")
+                        if name == "magnitude":
+                            yield Label("deg/s", id="exc-unit")
                 yield Label("", id="exc-error", classes="error")
                 with Horizontal(classes="buttons"):
                     yield Button("Start", id="exc-start", variant="warning")
                     yield Button("Abort", id="exc-abort", variant="error")
                 yield ProgressBar(total=100, show_eta=False, id="exc-progress")
+                yield Label("no excitation run yet", id="exc-status")
+                with Horizontal(classes="buttons"):
+                    yield Button("Download log", id="exc-download", disabled=True)
+                    yield Input(placeholder="save log to (default: current directory)",
+                                id="exc-log-out")
             with Vertical(id="tuning", classes="panel"):
                 yield Label("identified model", classes="title")
                 yield Static("no model identified yet", id="model-summary")
@@ -71,30 +118,75 @@ class TuneScreen(SectionScreen):
         for name in ("gain", "vehicle", "new"):
             table.add_column(name, key=name)
 
+    # --- excitation form ---------------------------------------------------------------
+    def show_fleet(self, views, selected):
+        view = self.selected_view(views)
+        if view is not None and view.is_copter != self.heli:
+            self.heli = view.is_copter
+            axes = HELI_AXES if self.heli else PLANE_AXES
+            self.query_one("#exc-axis", Select).set_options([(a, a) for a in axes])
+
     def form_texts(self):
         """Field name → text of the excitation form."""
-        texts = {"axis": self.query_one("#exc-axis", Select).value,
-                 "signal": self.query_one("#exc-signal", Select).value}
-        for name, _ in EXCITATION_FIELDS:
+        texts = {name: self.query_one(f"#exc-{name}", Select).value
+                 for name in ("axis", "level", "signal")}
+        for name, _, _ in EXCITATION_FIELDS:
             texts[name] = self.query_one(f"#exc-{name}", Input).value
         return texts
+
+    @on(Select.Changed, "#exc-axis")
+    def axis_changed(self, event):
+        level = self.query_one("#exc-level", Select)
+        levels = input_levels(event.value, self.heli) or ("rate",)
+        keep = level.value if level.value in levels else ("rate" if "rate" in levels else levels[0])
+        level.set_options([(x, x) for x in levels])
+        level.value = keep
+        level.disabled = len(levels) < 2
+        self._show_unit()
+
+    @on(Select.Changed, "#exc-level")
+    def level_changed(self):
+        self._show_unit()
+
+    def _show_unit(self):
+        texts = self.form_texts()
+        try:
+            unit = magnitude_unit(resolve_axis(texts["axis"], texts["level"], self.heli))
+        except ExcitationSpecError:
+            unit = ""
+        magnitude = self.query_one("#exc-magnitude", Input)
+        if magnitude.value.strip() == _DEFAULT_MAGNITUDE[self._unit]:
+            magnitude.value = _DEFAULT_MAGNITUDE[unit]
+        self._unit = unit
+        self.query_one("#exc-unit", Label).update(unit or "-")
 
     @on(Input.Changed, ".field Input")
     def field_changed(self, event):
         event.input.remove_class("-invalid")
         self.query_one("#exc-error", Label).update("")
 
+    def _status(self, text):
+        self.query_one("#exc-status", Label).update(text)
+
+    def _progress(self, elapsed, total):
+        if not self.every("excitation-progress", 0.1):
+            return  # telemetry arrives faster than a terminal is worth repainting
+        self.query_one("#exc-progress", ProgressBar).update(total=total, progress=min(elapsed, total))
+        self._status(f"running: {min(elapsed, total):.1f} / {total:g} s (vehicle clock)"
+                     + (f"; {self._abort_text}" if self._abort_text else ""))
+
     @on(Button.Pressed, "#exc-start")
     @work(exclusive=True, group="excitation")
     async def start(self):
+        # Start is disabled while a run is followed (a new worker would cancel it)
         error = self.query_one("#exc-error", Label)
-        for name, _ in EXCITATION_FIELDS:
+        for name, _, _ in EXCITATION_FIELDS:
             self.query_one(f"#exc-{name}", Input).remove_class("-invalid")
         try:
-            request = parse_excitation(self.form_texts())
+            spec = parse_excitation(self.form_texts(), self.heli)
         except InputError as exc:
             error.update(str(exc))
-            if exc.field in dict(EXCITATION_FIELDS):
+            if exc.field in {name for name, _, _ in EXCITATION_FIELDS}:
                 self.query_one(f"#exc-{exc.field}", Input).add_class("-invalid")
             return
         sysid = self.app.selected
@@ -102,14 +194,61 @@ class TuneScreen(SectionScreen):
             error.update(NOT_AVAILABLE)
             self.app.show_report_text(NOT_AVAILABLE, ok=False)
             return
-        text = f"{request.signal} on {request.axis}: {NOT_WIRED}"
-        error.update(text)
-        self.app.show_report_text(text, ok=False)
+        view = self.app.selected_view()
+        if view is None or not in_flight(view):
+            error.update(NOT_FLYING)
+            self.app.show_report_text(NOT_FLYING, ok=False)
+            return
+        summary = spec.summary(self.heli)
+        if not await self.app.push_screen_wait(ConfirmScreen(
+                f"Start {summary} on vehicle {sysid}? The aircraft will move.", "Start")):
+            self.app.show_report_text("excitation cancelled")
+            return
+        self.running = True
+        self._abort_text = ""
+        self.query_one("#exc-start", Button).disabled = True
+        self.query_one("#exc-download", Button).disabled = True
+        self.query_one("#exc-progress", ProgressBar).update(total=spec.record_s, progress=0)
+        self._status(f"starting {summary}")
+        try:
+            report = await self.app.session.run_excitation(sysid, spec, progress=self._progress)
+        finally:
+            self.running = False
+            self.query_one("#exc-start", Button).disabled = False
+        self.outcome = report.value
+        if report.value is not None and report.value.finished:
+            self.query_one("#exc-progress", ProgressBar).update(progress=spec.record_s)
+        self._status(report.text)
+        self.app.show_report(report)
+        self.query_one("#exc-download", Button).disabled = report.value is None
 
     @on(Button.Pressed, "#exc-abort")
-    def abort(self):
-        self.query_one("#exc-progress", ProgressBar).update(total=100, progress=0)
-        self.query_one("#exc-error", Label).update("no excitation running")
+    @work(exclusive=True, group="excitation-abort")
+    async def abort(self):
+        # sent even when this screen started nothing: the input may come from `gcs excite`
+        sysid = self.app.selected
+        if sysid is None:
+            self._status("no vehicle selected")
+            return
+        report = await self.app.session.abort_excitation(sysid)
+        self._abort_text = report.text if self.running else ""
+        self._status(report.text)
+        self.app.show_report(report)
+
+    @on(Button.Pressed, "#exc-download")
+    @work(exclusive=True, group="excitation-log")
+    async def download_log(self):
+        out = self.query_one("#exc-log-out", Input).value.strip() or None
+        bar = self.query_one("#exc-progress", ProgressBar)
+
+        def progress(done, total):
+            if done >= total or self.every("log-progress", 0.2):  # one call per LOG_DATA
+                bar.update(total=max(total, 1), progress=done)
+
+        self._status("downloading the on-board log")
+        report = await self.app.session.download_log(self.app.selected, out, progress=progress)
+        self._status(report.text)
+        self.app.show_report(report)
 
     @on(Button.Pressed, "#gains-load")
     def load_gains(self):

@@ -7,12 +7,12 @@ the vehicle's state (armed, mode, parameters, mission) must stay as it was.
 import asyncio
 
 import pytest
-from textual.widgets import Button, DataTable, Input, Label, ProgressBar
+from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select
 
 from gcs.app import GroundStationApp
 from gcs.app.screens.confirm_arm import ConfirmScreen
 from gcs.app.screens.prompt import PromptScreen
-from gcs.app.screens.tune import NOT_AVAILABLE, NOT_WIRED
+from gcs.app.screens.tune import EXCITATION_FIELDS, NOT_AVAILABLE, NOT_FLYING
 from gcs.app.widgets.mission_item_form import MissionItemForm
 from gcs.app.widgets.param_table import ParamTable
 from gcs.files.wpl import write_wpl
@@ -276,30 +276,54 @@ def test_mission_form_and_files_reject_bad_input(app_session, tmp_path):
 
 
 @pytest.mark.timeout(60)
-def test_tuning_forms_validate_and_say_not_available(app_session, tmp_path):
+def test_tuning_forms_validate_and_refuse_a_landed_vehicle(app_session, tmp_path):
     async def body(app, pilot):
         sent = await started(pilot, app)
         await pilot.press("f4")
         await wait_for(pilot, lambda: app.current_mode == "tune", 5, "tune section")
         screen = app.screen
         error = screen.query_one("#exc-error", Label)
-        for name, text, words in (("magnitude", "2", "magnitude"), ("magnitude", "x", "magnitude"),
-                                  ("f_start", "-1", "f_start"), ("f_stop", "0.1", "f_stop"),
-                                  ("duration", "abc", "duration"), ("fade", "20", "fade")):
+        unit = screen.query_one("#exc-unit", Label)
+        good = {name: default for name, _, default in EXCITATION_FIELDS}
+        assert text_of(unit) == "deg/s"  # heli roll at rate level
+        for name, text, words in (
+                ("magnitude", "x", "magnitude: 'x' is not a number"),
+                ("magnitude", "0", "magnitude (SID_MAGNITUDE) must be positive"),
+                ("f_start", "-1", "f_start (SID_F_START_HZ) must be positive"),
+                ("f_stop", "0.1", "must be below f_stop (SID_F_STOP_HZ) 0.1"),
+                ("duration", "abc", "duration: 'abc' is not a number"),
+                ("duration", "3", "duration (SID_T_REC) 3 s must exceed the 4 s dwell"),
+                ("fade_in", "-1", "fade_in (SID_T_FADE_IN) must not be negative"),
+                ("fade_in", "29", "exceed duration (SID_T_REC) 30 s"),
+                ("fade_out", "1e999", "fade_out: '1e999' is not a finite number")):
             screen.query_one(f"#exc-{name}", Input).value = text
             await pilot.pause()
             await click(pilot, "#exc-start")
-            await wait_for(pilot, lambda: words in text_of(error), 5, f"error for {name}")
-            assert screen.query_one(f"#exc-{name}", Input).has_class("-invalid")
-            screen.query_one(f"#exc-{name}", Input).value = dict(
-                magnitude="0.1", f_start="0.5", f_stop="10", duration="30", fade="2")[name]
-        assert "PARAM_SET" not in kinds(sent)
+            await wait_for(pilot, lambda: words in text_of(error), 5, f"error for {name}={text}")
+            assert screen.query_one(f"#exc-{name}", Input).has_class("-invalid"), (name, text)
+            screen.query_one(f"#exc-{name}", Input).value = good[name]
+        # the collective is mixer-only: no input level, magnitude a fraction of travel
+        screen.query_one("#exc-axis", Select).value = "collective"
+        await wait_for(pilot, lambda: text_of(unit) == "-1..1", 5, "the mixer unit")
+        level = screen.query_one("#exc-level", Select)
+        assert level.disabled and level.value == "mixer"
+        assert screen.query_one("#exc-magnitude", Input).value == "0.05"  # the unit's default
+        screen.query_one("#exc-magnitude", Input).value = "2"
         await click(pilot, "#exc-start")
-        # the SID_* parameters decide (the autopilot is gaining them in a parallel issue)
-        said = await wait_for(pilot, lambda: next((t for t in (NOT_AVAILABLE, NOT_WIRED)
-                                                   if t in text_of(error)), None), 10,
-                              "not available / not wired")
-        assert any(said in e.text for e in app.session.log)
+        await wait_for(pilot, lambda: "beyond 1" in text_of(error), 5, "mixer magnitude error")
+        assert "SID_AXIS 13" in text_of(error)
+        screen.query_one("#exc-axis", Select).value = "pitch"
+        await wait_for(pilot, lambda: not level.disabled, 5, "levels for pitch")
+        level.value = "angle"
+        await wait_for(pilot, lambda: text_of(unit) == "deg", 5, "the angle unit")
+        screen.query_one("#exc-magnitude", Input).value = "5"
+        assert "PARAM_SET" not in kinds(sent)
+        # a valid form on a landed vehicle (it has SID_* parameters): refused, nothing sent
+        await click(pilot, "#exc-start")
+        await wait_for(pilot, lambda: NOT_FLYING in text_of(error), 10, "not flying")
+        assert NOT_AVAILABLE not in text_of(error)
+        assert any(NOT_FLYING in e.text for e in app.session.log)
+        assert not isinstance(app.screen, ConfirmScreen)
         gains_error = screen.query_one("#gains-error", Label)
         screen.query_one("#gains-file", Input).value = str(tmp_path / "nope.param")
         await click(pilot, "#gains-load")
@@ -307,6 +331,8 @@ def test_tuning_forms_validate_and_say_not_available(app_session, tmp_path):
         assert "cannot read parameters" in text_of(gains_error)
         assert screen.query_one("#gains-upload", Button).disabled
         assert "PARAM_SET" not in kinds(sent)
+        assert [m for m in sent if m.get_type() == "COMMAND_LONG"
+                and m.command != mavlink.MAV_CMD_REQUEST_MESSAGE] == []
 
     run(app_session, body)
 
