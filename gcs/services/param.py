@@ -388,6 +388,9 @@ class ParamSet(Operation):
 
     A mismatching echo may be a stale PARAM_VALUE still in flight, so the set is
     repeated; only `mismatches` mismatching echoes in a row count as a rejection.
+    The first `stale` mismatching echoes are not even counted: they are the answers
+    still due to earlier requests for this name (a read's retries, an earlier set's
+    repeats), which the vehicle sends before it answers this set.
 
     Parameters
     ----------
@@ -400,10 +403,12 @@ class ParamSet(Operation):
     timeout : float
     retries : int
     mismatches : int
+    stale : int
+        Answers still due to earlier requests for this parameter.
     """
 
     def __init__(self, send, target, rtt, encoding, name, value, param_type, timeout=1.0,
-                 retries=5, mismatches=3):
+                 retries=5, mismatches=3, stale=0):
         super().__init__()
         self._send, self._target, self._encoding = send, target, encoding
         self.name, self.type = name, param_type
@@ -412,6 +417,7 @@ class ParamSet(Operation):
         self._timer = RetryTimer(rtt, timeout, retries)
         self._mismatch_limit = mismatches
         self._mismatches = 0
+        self._stale = stale
 
     def start(self, now):
         self._request(now, first=True)
@@ -423,6 +429,9 @@ class ParamSet(Operation):
         if _same(echoed, self.value, 0.0):
             self._timer.answered(now)
             self.finish(Param(msg.param_id, echoed, msg.param_type, msg.param_index))
+            return
+        if self._stale > 0:
+            self._stale -= 1  # an answer to an earlier request; ours is still to come
             return
         self._mismatches += 1
         if self._mismatches >= self._mismatch_limit:
@@ -459,6 +468,14 @@ class ParamClient(ServiceClient):
         super().__init__(channel)
         self.encoding = encoding
         self.cache = {}
+        self._due = {}  # name -> PARAM_VALUE answers still due to our reads and sets
+
+    def _sender(self, name):
+        """``channel.send`` that counts the requests for ``name`` awaiting an answer."""
+        def send(msg):
+            self._due[name] = self._due.get(name, 0) + 1
+            self.channel.send(msg)
+        return send
 
     async def download(self, progress=None, timeout=1.0, retries=15):
         """Download every parameter.
@@ -490,7 +507,7 @@ class ParamClient(ServiceClient):
         ------
         ParamNotFound
         """
-        op = ParamRead(self.channel.send, self._target, self.channel.rtt, self.encoding,
+        op = ParamRead(self._sender(name), self._target, self.channel.rtt, self.encoding,
                        name, timeout, retries)
         param = await run_operation(op, self.channel)
         self.cache[param.name] = param
@@ -513,8 +530,8 @@ class ParamClient(ServiceClient):
         known = self.cache.get(name)
         if known is None:
             known = await self.read(name)
-        op = ParamSet(self.channel.send, self._target, self.channel.rtt, self.encoding,
-                      name, value, known.type, timeout, retries)
+        op = ParamSet(self._sender(name), self._target, self.channel.rtt, self.encoding,
+                      name, value, known.type, timeout, retries, stale=self._due.get(name, 0))
         param = await run_operation(op, self.channel)
         self.cache[name] = Param(name, param.value, param.type, known.index)
         return self.cache[name]
@@ -538,6 +555,11 @@ class ParamClient(ServiceClient):
     def handle_message(self, msg):
         if msg.get_type() != "PARAM_VALUE":
             return
+        due = self._due.get(msg.param_id, 0)
+        if due > 1:
+            self._due[msg.param_id] = due - 1
+        elif due:
+            del self._due[msg.param_id]
         old = self.cache.get(msg.param_id)
         index = msg.param_index if msg.param_index != _NO_INDEX or old is None else old.index
         self.cache[msg.param_id] = Param(msg.param_id, decode_param_value(

@@ -5,7 +5,7 @@ import struct
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.services.param import (ParamDownload, ParamEncoding, ParamNotFound, ParamRead,
+from gcs.services.param import (ParamClient, ParamDownload, ParamEncoding, ParamNotFound, ParamRead,
                                 ParamSet, ParamSetRejected, ParamTimeout, ParamValueError,
                                 decode_param_value, detect_param_encoding, diff_params,
                                 encode_param_value)
@@ -110,6 +110,41 @@ def test_set_rejected_after_repeated_unchanged_echo():
     op.handle_message(value_msg("A", 3.0, INT32, 1, 0), 0.02)
     assert isinstance(op.error, ParamSetRejected)
     assert op.error.actual == 3 and op.error.requested == 5
+
+
+def test_set_ignores_answers_still_due_to_earlier_requests():
+    # a read retried twice leaves two late answers with the old value in flight
+    wire = Wire()
+    op = ParamSet(wire, (1, 1), RttEstimator(), C_CAST, "A", 5, INT32, mismatches=2, stale=2)
+    op.start(0.0)
+    for t in (0.01, 0.02):
+        op.handle_message(value_msg("A", 3.0, INT32, 1, 0), t)
+    assert not op.done and wire.types() == ["PARAM_SET"]  # not counted, nothing resent
+    op.handle_message(value_msg("A", 3.0, INT32, 1, 0), 0.03)  # this one answers our set
+    assert not op.done and wire.types() == ["PARAM_SET", "PARAM_SET"]
+    op.handle_message(value_msg("A", 5.0, INT32, 1, 0), 0.04)
+    assert op.done and op.result.value == 5
+
+
+def test_client_counts_answers_due_per_name():
+    class Channel:
+        system_id, component_id = 1, 1
+        sent = []
+
+        def send(self, msg):
+            self.sent.append(msg)
+
+    client = ParamClient(Channel())
+    send = client._sender("A")
+    for _ in range(3):  # a read and its two retries
+        send(mavlink.MAVLink_param_request_read_message(1, 1, b"A", -1))
+    client.handle_message(value_msg("A", 3.0, INT32, 1, 0))
+    client.handle_message(value_msg("B", 1.0, INT32, 1, 1))
+    assert client._due == {"A": 2}
+    client.handle_message(value_msg("A", 3.0, INT32, 1, 0))
+    client.handle_message(value_msg("A", 3.0, INT32, 1, 0))
+    client.handle_message(value_msg("A", 3.0, INT32, 1, 0))  # a broadcast: never below zero
+    assert client._due == {}
 
 
 def test_read_unknown_name_is_not_found():
