@@ -11,6 +11,15 @@ Examples
 ``autopilot --signing-key ~/.skyloop/vehicle1.key``
     MAVLink 2 signing with the key in that file (``gcs signing keygen`` makes one;
     ``gcs signing setup`` sends one, and the vehicle stores it there).
+``autopilot --frame plane --airborne --terrain 3``
+    Seeded terrain under the plane, held on board as its terrain database: missions
+    in MAV_FRAME_GLOBAL_TERRAIN_ALT fly above it (``gcs route plan`` writes them).
+``autopilot --frame heli --count 10 --sysid-base 1``
+    Ten helicopters in one process (system ids 1..10) on a 10 m grid, vehicle i
+    listening on ``udpin:127.0.0.1:14560+i`` (``--port-base``); ``--shared-port`` puts
+    them all on one port, routed by system id; ``--placement FILE`` (.csv/.json) places
+    them. Swarm mode flies at ``--control-rate 50`` with ``--estimator complementary``
+    and streams positions at ``--position-rate 10`` (see autopilot/swarm.py).
 ``autopilot --frame heli --log-dir ./logs``
     On-board DataFlash logs (one ``NNNNNNNN.BIN`` per arming) in ``./logs``; the
     default is ``skyloop-logs/<frame>-sysid<N>`` in the system's temporary directory.
@@ -111,9 +120,127 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--signing-key", metavar="FILE",
                         help="MAVLink 2 signing key file (mode 0600): used if it exists, written "
                              "by SETUP_SIGNING; signed packets only are then accepted")
+    parser.add_argument("--terrain", type=_seed, metavar="SEED",
+                        help="simulated terrain of this seed under the vehicle, loaded as the "
+                             "on-board terrain database (terrain-frame missions; default: none)")
     parser.add_argument("--duration", type=_positive_float, metavar="S",
                         help="stop after S simulated seconds (default: run until interrupted)")
+    swarm = parser.add_argument_group("swarm (many vehicles in one process)")
+    swarm.add_argument("--count", type=_count, default=1, metavar="N",
+                       help="number of vehicles (default 1); vehicle i has system id K+i")
+    swarm.add_argument("--sysid-base", type=_sysid, metavar="K",
+                       help="system id of the first vehicle (default --sysid)")
+    swarm.add_argument("--port-base", type=_port, default=14560, metavar="P",
+                       help="swarm without --mavlink: vehicle i listens on udpin:127.0.0.1:P+i "
+                            "(default 14560); with --shared-port all on P")
+    swarm.add_argument("--shared-port", action="store_true",
+                       help="one socket per connection for all vehicles, routed by system id")
+    place = swarm.add_mutually_exclusive_group()
+    place.add_argument("--grid-spacing", type=_positive_float, default=10.0, metavar="M",
+                       help="grid placement: metres between neighbours (default 10)")
+    place.add_argument("--placement", metavar="FILE",
+                       help=".csv/.json of sysid,north,east[,alt][,heading] or sysid,lat,lon,alt[,heading]")
+    swarm.add_argument("--control-rate", type=_positive_float, metavar="HZ",
+                       help="flight-code rate (default 100; swarm 50)")
+    swarm.add_argument("--estimator", choices=("param", "complementary", "ekf", "hinf"),
+                       help="estimator (default: AHRS_EKF_TYPE; swarm: complementary)")
+    swarm.add_argument("--position-rate", type=_positive_float, metavar="HZ",
+                       help="default GLOBAL_POSITION_INT rate (default 5; swarm 10)")
     return parser
+
+
+def _int_in(lo: int, hi: int, what: str):
+    """An argparse type: a whole number in lo..hi, named ``what`` in the error."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{what} must be {lo}..{hi}, got {value}")
+        return value
+    return parse
+
+
+_count = _int_in(1, 255, "vehicle count")
+_port = _int_in(1, 65535, "port")
+
+
+def _swarm_mode(args) -> bool:
+    return args.count > 1 or args.shared_port or args.placement is not None
+
+
+def _run_swarm(args, parser) -> int:
+    """``--count N`` / ``--shared-port`` / ``--placement``: many vehicles in one process."""
+    from autopilot.runner import DEFAULT_HOME
+    from autopilot.swarm import Swarm, SwarmConfigError, swarm_config_from
+
+    if args.signing_key:
+        parser.error("--signing-key is for one vehicle; a swarm has no per-vehicle key files yet")
+    if args.terrain is not None:
+        parser.error("--terrain is for one vehicle")
+    base = args.sysid_base if args.sysid_base is not None else args.sysid
+    links = tuple(args.mavlink) if args.mavlink else (f"udpin:127.0.0.1:{args.port_base}",)
+    try:
+        config = swarm_config_from(
+            args.placement, frame=args.frame, count=args.count, sysid_base=base,
+            grid_spacing=args.grid_spacing, links=links, shared_port=args.shared_port,
+            home=args.home or DEFAULT_HOME, speedup=args.speedup, lockstep=args.lockstep,
+            seed=args.seed, wind=args.wind, airborne=args.airborne,
+            estimator=args.estimator or "complementary", control_rate=args.control_rate or 50.0,
+            position_rate=args.position_rate or 10.0, params_template=args.params,
+            log_dir=None if args.no_logs else args.log_dir)
+        if args.placement is not None and args.count > 1 and args.count != config.size:
+            raise SwarmConfigError(f"--count {args.count} but {args.placement} places {config.size} vehicles")
+    except ValueError as exc:  # SwarmConfigError: ids, ports, placement file
+        print(f"autopilot: error: {exc}", file=sys.stderr)
+        return 2
+    swarm = _built(lambda: Swarm(config))
+    if swarm is None:
+        return 2
+    ids = swarm.sysids
+    where = "shared " + ", ".join(links) if args.shared_port else ", ".join(
+        links if len(ids) == 1 else [f"{c} (+i)" if c.split(":")[0] in ("udpin", "udp", "tcpin") else c
+                                     for c in links])
+    return _serve(swarm, args.duration, f"{len(ids)} {args.frame} vehicles, sysid {ids[0]}..{ids[-1]} "
+                                         f"on {where} ({_timing(args)})")
+
+
+def _timing(args) -> str:
+    return "lockstep" if args.lockstep else f"x{args.speedup:g}"
+
+
+def _built(build):
+    """``build()``, or None after printing why it failed in one line (no traceback)."""
+    from autopilot.params import ParamError
+
+    try:
+        return build()
+    except (ValueError, ParamError, OSError) as exc:
+        # Config, link, parameter-file and socket errors.
+        print(f"autopilot: error: {exc}", file=sys.stderr)
+        return None
+
+
+def _serve(target, duration, banner: str) -> int:
+    """Announce ``target`` (a Runner or a Swarm), run it until done or SIGINT/SIGTERM, close it."""
+    for warning in target.warnings:
+        print(f"autopilot: warning: {warning}", file=sys.stderr)
+    print(f"autopilot: {banner}", file=sys.stderr)
+    stop = {"flag": False}
+
+    def _request_stop(signum, frame):
+        stop["flag"] = True
+
+    previous = {sig: signal.signal(sig, _request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        target.run(duration=duration, should_stop=lambda: stop["flag"])
+    finally:
+        target.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    print(f"autopilot: stopped at t={target.time:.1f} s", file=sys.stderr)
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -124,8 +251,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--airborne is only for --frame plane")
     if args.speedup > 1000.0:
         parser.error("--speedup must be at most 1000")
+    if _swarm_mode(args):
+        return _run_swarm(args, parser)
 
-    from autopilot.params import ParamError
     from autopilot.runner import DEFAULT_HOME, Runner, RunnerConfig, parse_wind
 
     try:
@@ -137,33 +265,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     config_kwargs = dict(frame=args.frame, sysid=args.sysid, links=links,
                          home=args.home or DEFAULT_HOME, speedup=args.speedup, lockstep=args.lockstep,
                          params_path=args.params, seed=args.seed, wind=args.wind,
-                         airborne=args.airborne, log_dir=log_dir, signing_key=args.signing_key)
-    try:
-        runner = Runner(RunnerConfig(**config_kwargs))
-    except (ValueError, ParamError, OSError) as exc:
-        # Config, link, parameter-file and socket errors: one line, no traceback.
-        print(f"autopilot: error: {exc}", file=sys.stderr)
+                         airborne=args.airborne, log_dir=log_dir, signing_key=args.signing_key,
+                         terrain=args.terrain)
+    for key in ("control_rate", "estimator", "position_rate"):  # only when given
+        if getattr(args, key) is not None:
+            config_kwargs[key] = getattr(args, key)
+    runner = _built(lambda: Runner(RunnerConfig(**config_kwargs)))
+    if runner is None:
         return 2
-
-    stop = {"flag": False}
-
-    def _request_stop(signum, frame):
-        stop["flag"] = True
-
-    previous = {sig: signal.signal(sig, _request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    for warning in runner.warnings:
-        print(f"autopilot: warning: {warning}", file=sys.stderr)
-    mode = "lockstep" if args.lockstep else f"x{args.speedup:g}"
-    print(f"autopilot: {args.frame} sysid {args.sysid} on {', '.join(links)} ({mode})"
-          + (f", logs in {log_dir}" if log_dir else ""), file=sys.stderr)
-    try:
-        runner.run(duration=args.duration, should_stop=lambda: stop["flag"])
-    finally:
-        runner.close()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    print(f"autopilot: stopped at t={runner.time:.1f} s", file=sys.stderr)
-    return 0
+    return _serve(runner, args.duration, f"{args.frame} sysid {args.sysid} on {', '.join(links)} "
+                                         f"({_timing(args)})" + (f", logs in {log_dir}" if log_dir else ""))
 
 
 if __name__ == "__main__":  # pragma: no cover

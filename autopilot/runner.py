@@ -37,8 +37,10 @@ from numba import njit
 
 from autopilot.flight import FlightController, flight_param_groups
 from autopilot.flight.estimator import TruthEstimator, make_estimator
+from autopilot.flight.terrain_data import TerrainData
 from autopilot.hal import ActuatorCommand, GpsReading, SensorFrame, TruthSample
 from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
+from autopilot.traffic import TrafficFeed, TrafficTable
 from sim.airframe import get_airframe
 from sim.errors import SimConfigError
 from sim.geodesy import GeodeticPoint
@@ -46,12 +48,13 @@ from sim.integrate import rk4_into
 from sim.rigid_body import PD, PE, PN, QW, QZ, U, W, air_velocity_body
 from sim.rotations import quat_to_dcm
 from sim.sensors import Baro, BaroConfig, Gps, GpsConfig, Imu, ImuConfig, Mag, MagConfig
-from sim.vehicle import Vehicle
+from sim.terrain import Terrain
+from sim.vehicle import Batch, Vehicle
 from sim.wind import DrydenConfig, GustConfig, SteadyWindConfig, WindConfig, WindField
 
 __all__ = [
     "RunnerConfig", "Runner", "BatteryModel", "parse_wind", "parse_home", "DEFAULT_HOME",
-    "EndpointFactory",
+    "EndpointFactory", "BatchPhysics", "SimulatedLoop",
 ]
 
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)  # lat_deg, lon_deg, alt AMSL (PX4's SITL field)
@@ -146,6 +149,9 @@ class RunnerConfig:
         Hz; the physics rate must be a whole multiple of the control rate.
     mavlink_rate : float
         Hz at which the endpoint is polled.
+    position_rate : float or None
+        Default GLOBAL_POSITION_INT rate (Hz) when no ground station asked (None:
+        the endpoint's default); a swarm streams 10 Hz.
     log_dir : str or None
         Directory of the on-board DataFlash logs (one per arming, served over the
         MAVLink log protocol); ``None`` logs nothing.
@@ -157,6 +163,13 @@ class RunnerConfig:
         vibration, GPS steps and outages, compass disturbances); ``None`` for the
         defaults. The runner still sets the IMU rate (control rate), the GPS home
         and the baro origin altitude.
+    terrain : int or None
+        Seed of the simulated terrain (``sim.terrain.Terrain`` with its default config,
+        centred on home; heights up from home's level). The flight code gets it as an
+        on-board terrain database resampled at ``TERRAIN_SPACING`` (see
+        :mod:`autopilot.flight.terrain_data`). The ground stays flat for contact: the
+        terrain is what terrain-frame missions fly over and what clearance is measured
+        against. ``None``: no terrain.
     """
 
     frame: str = "heli"
@@ -174,6 +187,7 @@ class RunnerConfig:
     physics_rate: float = 400.0
     control_rate: float = 100.0
     mavlink_rate: float = 50.0
+    position_rate: float | None = None
     battery: BatteryModel = field(default_factory=BatteryModel)
     log_dir: str | None = None
     signing_key: str | None = None
@@ -181,6 +195,7 @@ class RunnerConfig:
     gps_config: GpsConfig | None = None
     baro_config: BaroConfig | None = None
     mag_config: MagConfig | None = None
+    terrain: int | None = None
 
     def __post_init__(self):
         if self.frame not in ("heli", "plane"):
@@ -196,6 +211,12 @@ class RunnerConfig:
         if self.control_rate <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise SimConfigError("physics_rate", "must be a whole multiple of control_rate")
         parse_home(self.home)
+        if self.position_rate is not None and not (math.isfinite(self.position_rate)
+                                                   and 0.0 < self.position_rate <= 50.0):
+            raise SimConfigError("position_rate", f"must be in (0, 50] Hz, got {self.position_rate}")
+        if self.terrain is not None and (isinstance(self.terrain, bool) or not isinstance(self.terrain, int)
+                                         or self.terrain < 0):
+            raise SimConfigError("terrain", f"must be a terrain seed >= 0, got {self.terrain!r}")
 
 
 def parse_home(home) -> tuple[float, float, float]:
@@ -286,7 +307,70 @@ def _advance(deriv_into, x, u, p, winds, dt, work):
         rk4_into(deriv_into, x, u, p, winds[k], dt, work, x)
 
 
-class Runner:
+class SimulatedLoop:
+    """Run-for, run-until and the paced main loop of anything stepped by control periods.
+
+    The host class provides ``step(periods)``, ``time`` (simulated s), ``dt_control``,
+    ``_stopping`` and ``config.lockstep`` / ``config.speedup``: one vehicle
+    (:class:`Runner`) or a swarm of them (:class:`autopilot.swarm.Swarm`).
+
+    Attributes
+    ----------
+    behind : int
+        Times :meth:`run` fell more than 1 s behind its schedule and re-anchored.
+    """
+
+    behind = 0
+
+    def run_for(self, seconds: float) -> None:
+        """Advance ``seconds`` of simulated time as fast as possible."""
+        self.step(max(0, int(round(seconds / self.dt_control))))
+
+    def run_until(self, predicate: Callable[[Any], bool], timeout: float,
+                  check_every: float = 0.1) -> bool:
+        """Step until ``predicate(self)`` holds (True) or ``timeout`` simulated s pass (False)."""
+        end = self.time + timeout
+        n = max(1, int(round(check_every / self.dt_control)))
+        while self.time < end - 1e-9:
+            self.step(n)
+            if predicate(self):
+                return True
+        return predicate(self)
+
+    def run(self, duration: float | None = None, should_stop: Callable[[], bool] | None = None,
+            sleep: Callable[[float], None] = _time.sleep,
+            wall_clock: Callable[[], float] = _time.monotonic) -> None:
+        """The main loop, paced by the configured scheduling, until stopped.
+
+        Parameters
+        ----------
+        duration : float, optional
+            Simulated seconds to run (default: until stopped).
+        should_stop : callable() -> bool, optional
+            Polled every period (signal handlers set it).
+        """
+        end = math.inf if duration is None else self.time + duration
+        wall0, sim0 = wall_clock(), self.time
+        rate = None if self.config.lockstep else self.config.speedup
+        while self.time < end - 1e-9 and not self._stopping:
+            if should_stop is not None and should_stop():
+                break
+            self.step()
+            if rate is not None:
+                ahead = (self.time - sim0) / rate - (wall_clock() - wall0)
+                if ahead > 0.0:
+                    sleep(ahead)
+                elif ahead < -1.0:
+                    # Far behind (host too slow): re-anchor rather than sprint to catch up.
+                    self.behind += 1
+                    wall0, sim0 = wall_clock(), self.time
+
+    def stop(self) -> None:
+        """Ask :meth:`run` to return after the current period."""
+        self._stopping = True
+
+
+class Runner(SimulatedLoop):
     """One simulated vehicle with its flight code (and MAVLink endpoint).
 
     Parameters
@@ -295,7 +379,11 @@ class Runner:
     endpoint_factory : callable(flight, params, clock) -> endpoint, optional
         Builds the MAVLink endpoint (anything with ``poll(now)`` and ``close()``);
         the default builds :class:`autopilot.mavlink.MavlinkEndpoint` on
-        ``config.links`` when there are any.
+        ``config.links`` (connection strings or opened links) when there are any.
+    traffic : TrafficTable, optional
+        Other vehicles' reported positions, shared by a swarm in one process (each
+        vehicle's own GLOBAL_POSITION_INT is recorded there too, so the others hear it
+        without a ground station); with one, the endpoint is built even without links.
 
     Attributes
     ----------
@@ -306,7 +394,8 @@ class Runner:
         Simulated seconds since start.
     """
 
-    def __init__(self, config: RunnerConfig | None = None, endpoint_factory: EndpointFactory | None = None):
+    def __init__(self, config: RunnerConfig | None = None, endpoint_factory: EndpointFactory | None = None,
+                 traffic: TrafficTable | None = None):
         self.config = config = RunnerConfig() if config is None else config
         self.airframe = get_airframe(config.frame)
         self.dt_physics = 1.0 / config.physics_rate
@@ -364,6 +453,11 @@ class Runner:
             self.flight.set_home(lat, lon, alt)
             self.flight.land_detector.force(False, self.flight.nav)
             self.flight._was_landed = False
+        self.terrain = None
+        if config.terrain is not None:
+            self.terrain = Terrain(seed=config.terrain)
+            self._load_terrain()
+            self.params.subscribe(self._terrain_param_changed)
         self._consumed_mah = 0.0
         self._current = config.battery.idle_current
         self._last_gps_time = -math.inf
@@ -374,16 +468,23 @@ class Runner:
 
             self.logger = OnboardLogger(LogStore(config.log_dir), self.flight)
         self.endpoint = None
+        shared = traffic is not None
+        self.traffic = TrafficTable() if traffic is None else traffic
+        self.flight.traffic = TrafficFeed(self.traffic, config.sysid)
         if endpoint_factory is not None:
             self.endpoint = endpoint_factory(self.flight, self.params, self.clock)
-        elif config.links:
+        elif config.links or shared:
             from autopilot.mavlink import MavlinkEndpoint
+            from autopilot.mavlink.telemetry_server import GLOBAL_POSITION_INT
 
             logs = {} if self.logger is None else dict(log_store=self.logger.store,
                                                        log_flush=self.logger.flush,
                                                        log_busy=lambda: self.logger.logging)
+            rates = None if config.position_rate is None else {GLOBAL_POSITION_INT: config.position_rate}
             self.endpoint = MavlinkEndpoint(self.flight, self.params, config.sysid, list(config.links),
-                                            self.clock, signing_key_path=config.signing_key, **logs)
+                                            self.clock, signing_key_path=config.signing_key,
+                                            traffic=self.traffic, publish_position=shared,
+                                            default_rates=rates, **logs)
         self._mavlink_every = max(1, int(round(config.control_rate / config.mavlink_rate)))
 
     # ------------------------------------------------------------ building
@@ -426,6 +527,29 @@ class Runner:
     def _sim_param_changed(self, name: str, value: float) -> None:
         if name == "SIM_GPS_DISABLE" and hasattr(self, "gps"):
             self.gps.enabled = not value
+
+    def _load_terrain(self) -> None:
+        """Hand the flight code its terrain database: the terrain resampled at ``TERRAIN_SPACING``."""
+        if self.terrain is None or self.config.frame != "plane":
+            return
+        half = self.terrain.config.half_extent
+        spacing = self.params.get("TERRAIN_SPACING")
+        axis = np.arange(-half, half + 1e-9, spacing)
+        nn, ee = np.meshgrid(axis, axis, indexing="ij")
+        home = (math.degrees(self.home.lat), math.degrees(self.home.lon), self.home.alt)
+        self.flight.terrain = TerrainData(home, axis, axis, self.home.alt + self.terrain.height(nn, ee))
+
+    def _terrain_param_changed(self, name: str, value: float) -> None:
+        if name == "TERRAIN_SPACING":
+            self._load_terrain()
+
+    @property
+    def true_height_above_terrain(self) -> float:
+        """True height (m) above the simulated terrain directly below (NaN without terrain)."""
+        if self.terrain is None:
+            return math.nan
+        x = self.vehicle.state
+        return float(-x[PD] - self.terrain.height(x[PN], x[PE]))
 
     @property
     def gps_enabled(self) -> bool:
@@ -487,21 +611,20 @@ class Runner:
     def actuate(self, command: ActuatorCommand) -> np.ndarray:
         """Map normalised channels onto the airframe's inputs (and the battery load)."""
         ch = command.channels
+        lim = self.airframe.input_limits
         if self.config.frame == "heli":
             lateral, longitudinal, collective, pedal = ch
-            u = np.array([lateral, longitudinal, collective, pedal], dtype=float)
+            raw = (lateral, longitudinal, collective, pedal)
             load = max(0.0, (collective + 0.05) / 1.05) if command.armed else 0.0
         else:
             aileron, elevator, throttle, rudder = ch
-            lim = self.airframe.input_limits
             throttle = throttle if command.armed else 0.0
             # Beard & McLain signs: +δe pitches nose down, +δr yaws nose left.
-            u = np.array([-elevator * lim[0][1], aileron * lim[1][1], -rudder * lim[2][1], throttle],
-                         dtype=float)
+            raw = (-elevator * lim[0][1], aileron * lim[1][1], -rudder * lim[2][1], throttle)
             load = throttle
-        u = np.where(np.isfinite(u), u, 0.0)
-        for i, (lo, hi) in enumerate(self.airframe.input_limits):
-            u[i] = min(hi, max(lo, u[i]))
+        # Plain floats, one array at the end: this runs every period of every vehicle.
+        u = np.array([min(hi, max(lo, float(v) if math.isfinite(v) else 0.0))
+                      for v, (lo, hi) in zip(raw, lim)])
         self._current = self.config.battery.current(load)
         return u
 
@@ -509,11 +632,7 @@ class Runner:
     def step(self, periods: int = 1) -> None:
         """Advance ``periods`` control periods (flight code once, physics ``substeps`` times)."""
         for _ in range(periods):
-            frame = self.sense()
-            command = self.flight.update(frame, self.dt_control)
-            if self.logger is not None:
-                self.logger.update()
-            self._u = self.actuate(command)
+            self.control()
             vehicle = self.vehicle
             winds = self._winds
             for k in range(self.substeps):
@@ -521,58 +640,24 @@ class Runner:
             self._wind_now = winds[-1].copy()
             _advance(self.airframe.derivative_into, vehicle.state, self._u, vehicle.packed,
                      winds, self.dt_physics, self._work)
-            vehicle.time += self.substeps * self.dt_physics
-            self._consumed_mah += self._current * self.dt_control / 3.6
-            self._ticks += 1
-            self.time = self._ticks * self.dt_control
-            if self.endpoint is not None and self._ticks % self._mavlink_every == 0:
-                self.endpoint.poll(self.time)
+            self.finish_period()
 
-    def run_for(self, seconds: float) -> None:
-        """Advance ``seconds`` of simulated time as fast as possible."""
-        self.step(max(0, int(round(seconds / self.dt_control))))
+    def control(self) -> None:
+        """A period's flight-code half: sense, fly, actuate (the input held over the physics)."""
+        frame = self.sense()
+        command = self.flight.update(frame, self.dt_control)
+        if self.logger is not None:
+            self.logger.update()
+        self._u = self.actuate(command)
 
-    def run_until(self, predicate: Callable[["Runner"], bool], timeout: float,
-                  check_every: float = 0.1) -> bool:
-        """Step until ``predicate(self)`` holds (True) or ``timeout`` simulated s pass (False)."""
-        end = self.time + timeout
-        n = max(1, int(round(check_every / self.dt_control)))
-        while self.time < end - 1e-9:
-            self.step(n)
-            if predicate(self):
-                return True
-        return predicate(self)
-
-    def run(self, duration: float | None = None, should_stop: Callable[[], bool] | None = None,
-            sleep: Callable[[float], None] = _time.sleep,
-            wall_clock: Callable[[], float] = _time.monotonic) -> None:
-        """The main loop, paced by the configured scheduling, until stopped.
-
-        Parameters
-        ----------
-        duration : float, optional
-            Simulated seconds to run (default: until stopped).
-        should_stop : callable() -> bool, optional
-            Polled every period (signal handlers set it).
-        """
-        end = math.inf if duration is None else self.time + duration
-        wall0, sim0 = wall_clock(), self.time
-        rate = None if self.config.lockstep else self.config.speedup
-        while self.time < end - 1e-9 and not self._stopping:
-            if should_stop is not None and should_stop():
-                break
-            self.step()
-            if rate is not None:
-                ahead = (self.time - sim0) / rate - (wall_clock() - wall0)
-                if ahead > 0.0:
-                    sleep(ahead)
-                elif ahead < -1.0:
-                    # Far behind (host too slow): re-anchor rather than sprint to catch up.
-                    wall0, sim0 = wall_clock(), self.time
-
-    def stop(self) -> None:
-        """Ask :meth:`run` to return after the current period."""
-        self._stopping = True
+    def finish_period(self) -> None:
+        """After a period's physics: battery, clock, and the MAVLink poll when it is due."""
+        self.vehicle.time += self.substeps * self.dt_physics
+        self._consumed_mah += self._current * self.dt_control / 3.6
+        self._ticks += 1
+        self.time = self._ticks * self.dt_control
+        if self.endpoint is not None and self._ticks % self._mavlink_every == 0:
+            self.endpoint.poll(self.time)
 
     def close(self) -> None:
         """Close the MAVLink endpoint and the open log (idempotent)."""
@@ -599,3 +684,63 @@ class Runner:
     def true_quaternion(self) -> tuple[float, float, float, float]:
         x = self.vehicle.state
         return tuple(float(q) for q in x[QW:QZ + 1])
+
+
+class BatchPhysics:
+    """The physics of several runners of one airframe stepped as one :class:`sim.vehicle.Batch`.
+
+    For a swarm in one process: each runner's vehicle state becomes a row (a view)
+    of the batch, so its sensors and truth read the batch, and one compiled call
+    per physics step advances every vehicle (on every core from
+    ``sim.vehicle.PARALLEL_MIN`` vehicles). The wind is one field with a row per
+    vehicle (independent turbulence, seeded by ``seed``), updated once per step
+    for all. The flight code still runs per runner (:meth:`Runner.control`), and
+    :meth:`Runner.finish_period` then advances each runner's clock.
+
+    Raises
+    ------
+    SimConfigError
+        when the runners differ in airframe, rates or wind.
+    """
+
+    def __init__(self, runners, seed: int = 0, parallel: bool | None = None):
+        self.runners = list(runners)
+        if not self.runners:
+            raise SimConfigError("runners", "need at least one runner")
+        first = self.runners[0]
+        for r in self.runners[1:]:
+            same = (r.config.frame, r.config.physics_rate, r.config.control_rate, r.config.wind)
+            if same != (first.config.frame, first.config.physics_rate, first.config.control_rate,
+                        first.config.wind):
+                raise SimConfigError("runners", "a batch needs one frame, one set of rates and one wind")
+        self.substeps = first.substeps
+        self.dt = first.dt_physics
+        n = len(self.runners)
+        self.batch = Batch(first.airframe, n, params=[r.vehicle.params for r in self.runners],
+                           states=np.stack([r.vehicle.state for r in self.runners]), dt=self.dt,
+                           parallel=parallel)
+        for i, r in enumerate(self.runners):
+            r.vehicle.state = self.batch.states[i]
+        start_alt = PLANE_START_ALTITUDE if first.config.frame == "plane" else 0.0
+        self.wind = WindField(parse_wind(first.config.wind, first.config.frame, altitude=max(10.0, start_alt)),
+                              n=n, dt=self.dt, seed=np.random.SeedSequence(seed))
+        self._inputs = np.zeros((n, first.airframe.n_inputs))
+        self._set_wind_now(self.wind.value)
+
+    def _set_wind_now(self, winds: np.ndarray) -> None:
+        last = np.array(winds, dtype=float)
+        for i, r in enumerate(self.runners):
+            r._wind_now = last[i]
+
+    def step(self) -> None:
+        """One control period of physics for every runner (their inputs held)."""
+        inputs = self._inputs
+        for i, r in enumerate(self.runners):
+            inputs[i] = r._u
+        states = self.batch.states
+        winds = None
+        for _ in range(self.substeps):
+            winds = self.wind.update(self.dt, states)
+            self.batch.step(inputs, winds)
+        self._set_wind_now(winds)
+

@@ -31,6 +31,7 @@ from collections import deque
 from typing import Callable, Sequence
 
 from autopilot.flight.arming import prearm_failure
+from autopilot.flight.avoidance import Avoidance
 from autopilot.flight.battery import BatteryMonitor
 from autopilot.flight.estimator import Estimator, NavState, make_estimator
 from autopilot.flight.failsafe import Failsafes
@@ -45,6 +46,7 @@ from autopilot.flight.vecmath import wrap_2pi, wrap_pi
 from autopilot.hal import ActuatorCommand, SensorFrame, channels_for
 from autopilot.interface import CommandOutcome, MissionItem, Outcome, VehicleStatus
 from autopilot.params import ParamStore
+from autopilot.traffic import TrafficFeed
 
 __all__ = ["FlightController", "Severity", "SENSOR_BITS"]
 
@@ -132,6 +134,11 @@ class FlightController:
         self._load = 0.0
         self.sysid = SystemId(self)
         self.failsafe = Failsafes(self)  # GCS loss, low battery, geofence (autopilot/flight/failsafe.py)
+        # Other vehicles' reported positions (FOLLOW, separation); the runner hands one in.
+        self.traffic: TrafficFeed | None = None
+        self.avoidance = Avoidance(self)
+        if vehicle_type == "heli":
+            self.pilot.position.velocity_adjust = self.avoidance.adjust
         self.output = ActuatorCommand(tuple(self.pilot.outputs), self.channel_names, False)
 
     # ------------------------------------------------------------------ loop
@@ -150,6 +157,7 @@ class FlightController:
         self._update_landed(dt)
         self._failsafes(dt)
         self.failsafe.update(dt)
+        self.avoidance.update(dt)
         injection = None
         if self.vehicle_type == "plane" and self.sysid.active:
             # The plane's excitation rides on whatever mode flies: set before, add after.
@@ -167,6 +175,10 @@ class FlightController:
             self._deferred = None
             self._switch_mode(number, reason)
         self.output = ActuatorCommand(tuple(self.pilot.outputs), self.channel_names, self.armed)
+        # A model-aided estimator (the EKF's rotor-flapping airspeed) needs what the servos get.
+        feed = getattr(self.estimator, "set_controls", None)
+        if feed is not None:
+            feed(self.output, not self.land_detector.landed)
         if dt > 0.0:
             used = (_time.perf_counter() - start) / dt
             self._load += 0.05 * (used - self._load)

@@ -45,6 +45,15 @@ class GeoReference:
             self.alt_amsl - alt_amsl,
         )
 
+    def to_ned_arrays(self, lat_deg, lon_deg, alt_amsl):
+        """:meth:`to_ned` of numpy arrays (north, east, down arrays), for many points at once."""
+        import numpy as np
+
+        dlon = (np.asarray(lon_deg) - self.lon_deg + 180.0) % 360.0 - 180.0
+        return (np.radians(np.asarray(lat_deg) - self.lat_deg) * self._m_per_rad_lat,
+                np.radians(dlon) * self._m_per_rad_lon,
+                self.alt_amsl - np.asarray(alt_amsl))
+
     def to_geodetic(self, north: float, east: float, down: float) -> tuple[float, float, float]:
         """Geodetic (lat_deg, lon_deg, alt_amsl) of a local NED point."""
         lon = self.lon_deg + math.degrees(east / self._m_per_rad_lon)

@@ -24,6 +24,7 @@ def _flatten(*parts) -> list[tuple[ParamSpec, ...]]:
 def flight_param_groups(vehicle_type: str) -> list[tuple[ParamSpec, ...]]:
     """The parameter groups of ``"heli"`` or ``"plane"`` flight code."""
     from autopilot.flight.arming import ARMING_PARAMS
+    from autopilot.flight.avoidance import AVOID_PARAMS
     from autopilot.flight.battery import BATTERY_PARAMS
     from autopilot.flight.estimator import ESTIMATOR_PARAMS
 
@@ -32,18 +33,20 @@ def flight_param_groups(vehicle_type: str) -> list[tuple[ParamSpec, ...]]:
     from autopilot.flight.failsafe import failsafe_params
 
     common = (ESTIMATOR_PARAMS, BATTERY_PARAMS, ARMING_PARAMS, sid_params(vehicle_type),
-              failsafe_params(vehicle_type))
+              failsafe_params(vehicle_type), AVOID_PARAMS)
     if vehicle_type == "heli":
         from autopilot.flight.control.heli_attitude import HELI_ATTITUDE_PARAMS
         from autopilot.flight.control.heli_pilot import HELI_SSC_PARAMS
         from autopilot.flight.control.heli_position import HELI_POSITION_PARAMS
         from autopilot.flight.control.wpnav import WPNAV_PARAMS
+        from autopilot.flight.follow import FOLLOW_PARAMS
         from autopilot.flight.modes.heli.behaviours import HELI_BEHAVIOUR_PARAMS
 
         return _flatten(*common, HELI_ATTITUDE_PARAMS, HELI_POSITION_PARAMS, WPNAV_PARAMS,
-                        HELI_BEHAVIOUR_PARAMS, HELI_SSC_PARAMS)
+                        HELI_BEHAVIOUR_PARAMS, HELI_SSC_PARAMS, FOLLOW_PARAMS)
     if vehicle_type == "plane":
         from autopilot.flight.control.plane_pilot import PLANE_PARAMS
+        from autopilot.flight.terrain_data import TERRAIN_PARAMS
 
-        return _flatten(*common, PLANE_PARAMS)
+        return _flatten(*common, PLANE_PARAMS, TERRAIN_PARAMS)
     raise ValueError(f"unknown vehicle type {vehicle_type!r}; choose heli or plane")

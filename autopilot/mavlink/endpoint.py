@@ -31,8 +31,10 @@ from autopilot.mavlink.param_server import ParamServer
 from autopilot.mavlink.signing import Signing, SigningKeyError, read_key_file, write_key_file
 from autopilot.mavlink.statustext import StatusTextQueue
 from autopilot.mavlink.telemetry_server import TelemetryServer
+from autopilot.mavlink.traffic_server import TrafficReceiver
 from autopilot.mavlink.wire import COMPONENT_ID, Clock, Message, addresses, mavlink
 from autopilot.params import ParamStore
+from autopilot.traffic import TrafficTable
 
 __all__ = ["CAPABILITIES", "MavlinkEndpoint"]
 
@@ -90,6 +92,14 @@ class MavlinkEndpoint:
         Key file of MAVLink 2 signing (:mod:`.signing`): loaded when it exists (signing
         on from the start), written when SETUP_SIGNING sets a key, removed when it
         turns signing off. Without it a key set by SETUP_SIGNING lasts until exit.
+    traffic : TrafficTable, optional
+        Where other systems' GLOBAL_POSITION_INT / FOLLOW_TARGET are recorded for
+        FOLLOW and separation (:mod:`.traffic_server`); default a table of our own.
+    publish_position : bool
+        Also record our own outgoing GLOBAL_POSITION_INT in ``traffic`` (a swarm
+        sharing one table: each vehicle's broadcasts reach the others internally).
+    default_rates : mapping msg id → Hz, optional
+        Telemetry rates when nobody asked (overrides of the defaults).
 
     Attributes
     ----------
@@ -110,13 +120,14 @@ class MavlinkEndpoint:
                  mission_commands: Collection[int] = DEFAULT_MISSION_COMMANDS,
                  mission_frames: Collection[int] = DEFAULT_FRAMES,
                  max_mission_items: int = 1000,
-                 mission_item_timeout: float = 1.0, mission_retries: int = 5,
+                 mission_item_timeout: float = 1.0, mission_retries: int = 7,
                  param_rate: float = 1000.0, param_burst: int = 50,
                  on_reboot: Callable[[], None] | None = None,
                  extra_capabilities: int = 0,
                  log_store=None, log_flush: Callable[[], None] | None = None,
                  log_busy: Callable[[], bool] | None = None, log_rate: float = LOG_DATA_RATE,
-                 signing_key_path=None):
+                 signing_key_path=None, traffic: TrafficTable | None = None,
+                 publish_position: bool = False, default_rates=None):
         if not 1 <= int(sysid) <= 255:
             raise ValueError(f"MAVLink system id must be 1..255, got {sysid}")
         self.sysid = int(sysid)
@@ -153,7 +164,10 @@ class MavlinkEndpoint:
         self.heartbeat = HeartbeatServer(send, now)
         self.telemetry = TelemetryServer(send, now, self.status, self.sysid,
                                          CAPABILITIES | extra_capabilities, unix_clock,
-                                         errors_comm=lambda: self.rx_errors)
+                                         errors_comm=lambda: self.rx_errors,
+                                         default_rates=default_rates)
+        self.traffic = TrafficReceiver(TrafficTable() if traffic is None else traffic, now)
+        self._publish_position = bool(publish_position)
         self.param_server = ParamServer(params, send, now, self.statustext, param_rate, param_burst)
         self.mission_server = MissionServer(flight, send, now, self.statustext, self.status,
                                             mission_commands, mission_frames, max_mission_items,
@@ -189,6 +203,8 @@ class MavlinkEndpoint:
             "LOG_REQUEST_END": self.log_server.handle_log_request_end,
             "LOG_ERASE": self.log_server.handle_log_erase,
             "SETUP_SIGNING": self._handle_setup_signing,
+            "GLOBAL_POSITION_INT": self.traffic.handle_global_position_int,
+            "FOLLOW_TARGET": self.traffic.handle_follow_target,
         }
 
     # -- the runner's calls -----------------------------------------------------
@@ -247,6 +263,8 @@ class MavlinkEndpoint:
 
     def send(self, msg: Message) -> None:
         """Send ``msg`` on every link."""
+        if self._publish_position and isinstance(msg, mavlink.MAVLink_global_position_int_message):
+            self.traffic.publish_own(msg, self.sysid)
         for link in self.links:
             try:
                 link.send(msg, self._now)

@@ -2,7 +2,9 @@
 
 Upload: MISSION_COUNT → we send MISSION_REQUEST_INT(seq) per item (re-sent after
 ``item_timeout``, at most ``retries`` times) → MISSION_ITEM_INT (legacy
-MISSION_ITEM accepted) → MISSION_ACK. The new list reaches the flight code through
+MISSION_ITEM accepted) → MISSION_ACK; an item that arrives out of order (jitter, or an
+attempt the ground station restarted) is answered by requesting the expected one
+again, never by an error ACK. The new list reaches the flight code through
 ``FlightInterface.set_mission`` only after the last item arrived and every item
 was valid; an abandoned, cancelled or refused upload leaves the old mission
 untouched. Download: MISSION_REQUEST_LIST → MISSION_COUNT → the ground station
@@ -65,6 +67,8 @@ LOCATION_COMMANDS = frozenset({
 DEFAULT_FRAMES = frozenset({
     mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    # above terrain: the plane's AUTO flies them over its terrain database (else above home)
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
 })
 
 StatusText = Callable[[int, str], None]
@@ -135,11 +139,14 @@ class UploadOperation:
         ACCEPTED or the error for one item.
     item_timeout, retries
         A request is re-sent after ``item_timeout`` s, at most ``retries`` times;
-        then the upload fails with MAV_MISSION_OPERATION_CANCELLED.
+        then the upload fails with MAV_MISSION_OPERATION_CANCELLED. The defaults give
+        up 8 s after the last item, as ArduPilot does: on a bursty link the ground
+        station's repeats can all be lost for several seconds, and a cancelled upload
+        starts again from item 0.
     """
 
     def __init__(self, mission_type: int, count: int, peer: _Peer, send: Sender, clock: Clock,
-                 validate: Callable[[MissionItem], int], item_timeout: float = 1.0, retries: int = 5):
+                 validate: Callable[[MissionItem], int], item_timeout: float = 1.0, retries: int = 7):
         self.mission_type = mission_type
         self.count = count
         self.peer = peer
@@ -179,7 +186,14 @@ class UploadOperation:
                 self._request(expected)
             return
         if msg.seq > expected:
-            self._fail(mavlink.MAV_MISSION_INVALID_SEQUENCE, f"item {msg.seq} sent, {expected} expected")
+            # Ahead of the one we wait for: delayed past a later one by jitter, or left over
+            # from an attempt the ground station restarted. ArduPilot answers MISSION_ACK
+            # INVALID_SEQUENCE and carries on, but that ACK ends the upload in MAVSDK
+            # (UploadWorkItem::process_mission_ack) and in QGC unless it believes the
+            # vehicle is ArduPilot (PlanManager::_handleMissionAck ignores it only then),
+            # so we re-request the expected item instead: every client answers a
+            # request, and the upload goes on.
+            self._request(expected)
             return
         item = item_from_message(msg)
         result = self._validate(item)
@@ -307,7 +321,7 @@ class MissionServer:
                  status: StatusProvider,
                  supported_commands: Collection[int] = DEFAULT_MISSION_COMMANDS,
                  supported_frames: Collection[int] = DEFAULT_FRAMES,
-                 max_items: int = 1000, item_timeout: float = 1.0, retries: int = 5):
+                 max_items: int = 1000, item_timeout: float = 1.0, retries: int = 7):
         self.flight = flight
         self._send = send
         self._clock = clock

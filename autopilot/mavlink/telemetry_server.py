@@ -78,11 +78,15 @@ class TelemetryServer:
         Unix time for SYSTEM_TIME (injected so tests are deterministic).
     errors_comm : callable() -> int
         Receive error count reported in SYS_STATUS.
+    default_rates : mapping msg id → Hz, optional
+        Overrides of :data:`DEFAULT_RATES` (a swarm streams positions at 10 Hz).
     """
 
     def __init__(self, send: Sender, clock: Clock, status: StatusProvider, sysid: int,
                  capabilities: int, unix_clock: Callable[[], float],
-                 errors_comm: Callable[[], int] = lambda: 0):
+                 errors_comm: Callable[[], int] = lambda: 0,
+                 default_rates: Mapping[int, float] | None = None):
+        self._defaults = dict(DEFAULT_RATES) if default_rates is None else {**DEFAULT_RATES, **default_rates}
         self._send = send
         self._clock = clock
         self._status = status
@@ -120,7 +124,7 @@ class TelemetryServer:
         """Current interval in seconds, or None when the message is not streamed."""
         if msg_id in self._requested:
             return self._requested[msg_id]
-        rate = DEFAULT_RATES.get(msg_id)
+        rate = self._defaults.get(msg_id)
         return 1.0 / rate if rate else None
 
     def interval_us(self, msg_id: int) -> int:

@@ -92,6 +92,13 @@ class RetryTimer:
         self.sent_at = now
         return now + self._timeout
 
+    def resent(self, now):
+        """Record a retransmission the peer asked for (it repeated its request): the
+        wait starts again without spending a retry, since the peer is plainly there,
+        and this step's round trip can no longer be measured (Karn's rule)."""
+        self.sent_at = None
+        return now + (self._timeout if self._timeout is not None else self.ceiling)
+
     def answered(self, now):
         """Record the answer to the current step (feeds the RTT estimate)."""
         if self.attempts == 0 and self.sent_at is not None:

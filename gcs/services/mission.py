@@ -2,9 +2,16 @@
 
 One class per transfer (`MissionUpload`, `MissionDownload`, `MissionClear`), each a
 step machine with bounded retries: the upload resends MISSION_COUNT until the first
-request comes and answers re-requests of any item; the download re-requests the item
-it waits for. A MISSION_ACK error from the vehicle becomes `MissionRejected` carrying
-the MAV_MISSION_RESULT name.
+request comes, answers every request, repeats the newest item when the vehicle is
+quiet and starts over when the vehicle has cancelled; the download re-requests the
+item it waits for. A MISSION_ACK error from the vehicle becomes `MissionRejected`
+carrying the MAV_MISSION_RESULT name.
+
+On a lossy, jittery link (tested against the vehicle's server in simulated time, see
+tests/system/gcs/test_mission_protocol_lossy.py) the upload takes stale requests
+(delayed or duplicated) for what they are, ignores ArduPilot's INVALID_SEQUENCE ACK to
+an item that arrived out of order (the vehicle carries on) and does not spend its
+retries on the vehicle's own repeated requests.
 """
 
 import asyncio
@@ -126,7 +133,8 @@ class MissionUpload(Operation):
     timeout : float
         Longest wait for the vehicle's next request, s.
     retries : int
-        Retransmissions per step.
+        Our retransmissions per step (the vehicle's repeated requests spend none); all
+        spent on an item start the upload over (at most `MAX_RESTARTS` times).
     """
 
     class Step(enum.Enum):
@@ -135,7 +143,9 @@ class MissionUpload(Operation):
         WAIT_ACK = 3
 
     MAX_RESTARTS = 10  # uploads started over after the vehicle cancelled (or dropped) one
-    RESTART_AFTER = 3.0  # s without any MISSION_REQUEST before starting over
+    # s without any MISSION_REQUEST before starting over: longer than a vehicle waits
+    # before cancelling (ArduPilot 8 s), so a burst of lost requests is not taken for one
+    RESTART_AFTER = 9.0
 
     def __init__(self, send, target, rtt, items, mission_type=0, progress=None, timeout=1.0,
                  retries=15):
@@ -150,8 +160,14 @@ class MissionUpload(Operation):
         self._last_seq = None
         self._last_int = True
         self._restarts = 0
+        self._replaced = False  # an attempt was started over (restart or link cut)
         self._last_now = 0.0
         self._last_request = 0.0
+
+    @property
+    def restarts(self):
+        """Times the upload started over because the vehicle cancelled or fell silent."""
+        return self._restarts
 
     def start(self, now):
         self._send_count(now, first=True)
@@ -167,21 +183,28 @@ class MissionUpload(Operation):
             self._on_ack(msg.type)
 
     def handle_timeout(self, now):
-        if self._timer.exhausted:
-            what = ("no MISSION_REQUEST after MISSION_COUNT" if self.step is self.Step.SEND_COUNT
-                    else "no MISSION_ACK after the last item" if self.step is self.Step.WAIT_ACK
+        exhausted = self._timer.exhausted
+        if self.step is self.Step.SEND_COUNT:
+            if exhausted:
+                self.fail(MissionTimeout(f"mission upload: no MISSION_REQUEST after MISSION_COUNT "
+                                         f"({self._timer.attempts + 1} tries)"))
+            else:
+                self._send_count(now, first=False)
+        elif ((exhausted or now - self._last_request > self.RESTART_AFTER)
+              and self._restarts < self.MAX_RESTARTS):
+            # A vehicle driving an upload repeats its request every second or so, and one
+            # that finished repeats its ACK to our repeated last item; nothing for all our
+            # retries, or for longer than ArduPilot's 8 s upload timeout, means it has
+            # cancelled (its cancel ACK lost too) and ignores items. MISSION_COUNT is what
+            # restarts it. Repeats alone are no sign: on a lossy link they are normal, and a
+            # restart begins again at item 0. A vehicle gone for good ends in the
+            # MISSION_COUNT retries.
+            self._restarts += 1
+            self._start_over(now)
+        elif exhausted:
+            what = ("no MISSION_ACK after the last item" if self.step is self.Step.WAIT_ACK
                     else f"no request after item {self._last_seq}")
             self.fail(MissionTimeout(f"mission upload: {what} ({self._timer.attempts + 1} tries)"))
-        elif self.step is self.Step.SEND_COUNT:
-            self._send_count(now, first=False)
-        elif (now - self._last_request > self.RESTART_AFTER and self._restarts < self.MAX_RESTARTS
-              and self.step is self.Step.SEND_ITEMS):
-            # a vehicle driving an upload repeats its request every second or so; none for
-            # this long means it has cancelled (its cancel ACK lost too) and ignores items.
-            # Repeats alone are no sign: on a lossy link they are normal, and a restart
-            # begins again at item 0. MISSION_COUNT restarts the vehicle's side.
-            self._restarts += 1
-            self.link_resumed(now)
         else:
             # the vehicle may not have heard the item: repeat it
             self._send_item(self._last_seq, self._last_int)
@@ -192,9 +215,14 @@ class MissionUpload(Operation):
         (its item timeout is seconds), so start over with MISSION_COUNT, which restarts it.
         Once the last item went out, the retries of it fetch the vehicle's (repeated) ACK."""
         if self.step is not self.Step.WAIT_ACK:
-            self.step = self.Step.SEND_COUNT
-            self._highest = -1
-            self._send_count(now, first=True)
+            self._start_over(now)
+
+    def _start_over(self, now):
+        """MISSION_COUNT again, which restarts the vehicle's side at item 0 too."""
+        self.step = self.Step.SEND_COUNT
+        self._highest = -1
+        self._replaced = True
+        self._send_count(now, first=True)
 
     def _send_count(self, now, first):
         self._last_request = now  # the silence clock starts with each MISSION_COUNT
@@ -211,15 +239,29 @@ class MissionUpload(Operation):
                 f"vehicle requested item {seq} of a {len(self.items)}-item upload"))
             return
         if self.step is self.Step.SEND_COUNT:
+            if seq != 0:
+                return  # a vehicle starts (or, on our MISSION_COUNT, restarts) at item 0:
+                # this request is left from the attempt we just replaced
             self.step = self.Step.SEND_ITEMS
+        if seq < self._highest:
+            # Stale: the vehicle asks only for the item it waits for, which only moves on,
+            # so this is a request delayed or duplicated on the link, or the vehicle began
+            # again on a late copy of our MISSION_COUNT. Answer it (a duplicate the vehicle
+            # drops, or what a restarted vehicle needs), but it moves nothing here: the
+            # step, its retries and what a timeout repeats stay with the newest request.
+            self._send_item(seq, as_int)
+            return
         new = seq > self._highest
         if new:
             self._timer.answered(now)
             self._highest = seq
         self._send_item(seq, as_int)
         self._last_seq, self._last_int = seq, as_int
-        # a re-request of an old item is a retry, a request of a new one a fresh step
-        self.deadline = self._timer.sent(now, first=new)
+        # A request of a new item starts a fresh step. The vehicle asking again for the
+        # current one (our item or its request was lost) spends none of our retries: it
+        # is there and driving the upload, and bounds its own retries. Ours are for a
+        # vehicle that has gone quiet.
+        self.deadline = self._timer.sent(now, first=True) if new else self._timer.resent(now)
         if new and self._progress is not None:
             self._progress(seq + 1, len(self.items))
         if seq == len(self.items) - 1:
@@ -227,14 +269,20 @@ class MissionUpload(Operation):
 
     def _on_ack(self, result):
         if result == mavlink.MAV_MISSION_OPERATION_CANCELLED and self.step is self.Step.SEND_COUNT \
-                and self._restarts:
+                and self._replaced:
             return  # the cancel of the attempt we just replaced, delayed on the link: stale
         if (result == mavlink.MAV_MISSION_OPERATION_CANCELLED and self.step is not self.Step.SEND_COUNT
                 and self._restarts < self.MAX_RESTARTS):
-            # the vehicle gave up waiting for an item (lost on a bad link): start over
-            # rather than fail; a vehicle that keeps cancelling still ends the upload
+            # the vehicle gave up waiting for an item (lost on a bad link), perhaps the
+            # last one: start over rather than fail; a vehicle that keeps cancelling
+            # still ends the upload
             self._restarts += 1
-            self.link_resumed(self._last_now)
+            self._start_over(self._last_now)
+            return
+        if result == mavlink.MAV_MISSION_INVALID_SEQUENCE:
+            # ArduPilot's answer to an item out of order (delayed past a later one, or left
+            # from an attempt we restarted): it carries on and asks again, and so do we. A
+            # vehicle that really gave up stops asking, and RESTART_AFTER starts over.
             return
         if result != mavlink.MAV_MISSION_ACCEPTED:
             self.fail(MissionRejected("mission upload", result))

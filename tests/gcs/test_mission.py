@@ -1,5 +1,6 @@
 """Mission client, stepped one message at a time with a fake clock."""
 
+import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.mission_item import MissionItem
@@ -128,3 +129,97 @@ def test_local_frame_uses_1e4_scaling():
     it = MissionItem(frame=mavlink.MAV_FRAME_LOCAL_NED, x=12.3456, y=-1.5, z=-10.0)
     msg = item_to_message(it, (1, 1))
     assert (msg.x, msg.y) == (123456, -15000)
+
+
+def _uploading(n=4, **options):
+    """An upload that has answered requests 0..n-2; returns (op, wire)."""
+    wire = Wire()
+    op = MissionUpload(wire, (1, 1), RttEstimator(), items(n), timeout=0.5, **options)
+    op.start(0.0)
+    for seq in range(n - 1):
+        op.handle_message(request(seq), 0.1 * (seq + 1))
+    wire.take()
+    return op, wire
+
+
+@pytest.mark.timeout(10)
+def test_upload_answers_a_stale_request_but_keeps_its_step():
+    progress = []
+    op, wire = _uploading(4, progress=lambda a, b: progress.append(a))
+    deadline = op.deadline
+    op.handle_message(request(1), 0.35)  # delayed on the link, or duplicated
+    assert [(m.get_type(), m.seq) for m in wire.take()] == [("MISSION_ITEM_INT", 1)]
+    assert op.deadline == deadline and progress == [1, 2, 3] and not op.done
+    op.handle_timeout(op.deadline)  # what a timeout repeats is still the newest item
+    assert [m.seq for m in wire.take()] == [2]
+
+
+@pytest.mark.timeout(10)
+def test_upload_ignores_an_invalid_sequence_ack_mid_upload():
+    op, wire = _uploading(3)
+    op.handle_message(ack(mavlink.MAV_MISSION_INVALID_SEQUENCE), 0.3)  # ArduPilot: carries on
+    assert not op.done
+    op.handle_message(request(2), 0.4)
+    op.handle_message(ack(mavlink.MAV_MISSION_ACCEPTED), 0.5)
+    assert op.done and op.error is None and op.result == 3
+
+
+@pytest.mark.timeout(10)
+def test_vehicle_rerequests_spend_none_of_the_retries():
+    op, wire = _uploading(3, retries=2)
+    for k in range(10):  # the vehicle keeps losing our item 1 and asking again
+        op.handle_message(request(1), 1.0 + k)
+    assert not op.done and [m.seq for m in wire.take()] == [1] * 10
+    for _ in range(3):  # then falls silent: our own retries are still bounded
+        op.handle_timeout(op.deadline)
+    assert wire.types() == ["MISSION_ITEM_INT", "MISSION_ITEM_INT", "MISSION_COUNT"]
+    for _ in range(3):  # and a vehicle gone for good ends the upload
+        op.handle_timeout(op.deadline)
+    assert isinstance(op.error, MissionTimeout) and "after MISSION_COUNT" in str(op.error)
+
+
+@pytest.mark.timeout(10)
+def test_cancel_after_the_last_item_was_requested_starts_over():
+    op, wire = _uploading(3)
+    op.handle_message(request(2), 0.4)  # the last item: the vehicle never got it
+    wire.take()
+    op.handle_message(ack(mavlink.MAV_MISSION_OPERATION_CANCELLED), 9.0)
+    assert not op.done and wire.types() == ["MISSION_COUNT"]
+    wire.take()
+    op.handle_message(request(2), 9.1)  # left over from the attempt just replaced: ignored
+    assert wire.sent == []
+    for seq in range(3):
+        op.handle_message(request(seq), 9.2 + 0.1 * seq)
+    op.handle_message(ack(mavlink.MAV_MISSION_ACCEPTED), 9.6)
+    assert [m.seq for m in wire.sent] == [0, 1, 2] and op.done and op.result == 3
+
+
+@pytest.mark.timeout(10)
+def test_silent_vehicle_gets_the_upload_started_over():
+    """The vehicle cancelled and its ACK was lost: it ignores our items from then on."""
+    op, wire = _uploading(3, retries=40)
+    started = 0.3  # the last request (item 2)
+    while wire.types()[-1:] != ["MISSION_COUNT"]:
+        assert not op.done
+        now = op.deadline
+        op.handle_timeout(now)
+    assert MissionUpload.RESTART_AFTER < now - started <= MissionUpload.RESTART_AFTER + 0.5
+    assert set(wire.types()[:-1]) == {"MISSION_ITEM_INT"}
+    wire.take()
+    for seq in range(3):
+        op.handle_message(request(seq), now + 0.1 * (seq + 1))
+    op.handle_message(ack(mavlink.MAV_MISSION_ACCEPTED), now + 0.5)
+    assert [m.seq for m in wire.sent] == [0, 1, 2] and op.done and op.result == 3
+
+
+@pytest.mark.timeout(10)
+def test_late_cancel_of_the_attempt_replaced_after_a_cut_is_stale():
+    op, wire = _uploading(3)
+    op.link_resumed(5.0)  # the link came back: start over
+    assert wire.types()[-1] == "MISSION_COUNT"
+    op.handle_message(ack(mavlink.MAV_MISSION_OPERATION_CANCELLED), 5.1)  # sent during the cut
+    assert not op.done
+    for seq in range(3):
+        op.handle_message(request(seq), 5.2 + 0.1 * seq)
+    op.handle_message(ack(mavlink.MAV_MISSION_ACCEPTED), 5.6)
+    assert op.done and op.error is None and op.result == 3

@@ -51,7 +51,7 @@ __all__ = [
     "M", "DATA", "REPO", "DEFAULT_SPEEDUP", "HOME",
     "free_udp_port", "wait_until", "stop_all", "Monitor", "AutopilotProcess", "MavproxyProcess",
     "METRES_PER_DEGREE", "ned_offset", "distance_m", "Item", "upload_mission", "download_mission",
-    "wait_ready", "PREARM_BIT",
+    "wait_ready", "PREARM_BIT", "free_udp_port_block", "UdpPeer",
 ]
 
 # The MAVLink 2 dialect itself, not `mavutil.mavlink` (which follows the MAVLINK20
@@ -83,6 +83,64 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
+
+
+def free_udp_port_block(count: int, first: int = 20000, last: int = 30000, step: int = 101) -> int:
+    """A base port with ``count`` consecutive free UDP ports on 127.0.0.1 (a swarm's
+    ``--port-base``), below the ephemeral range so other sockets cannot take one meanwhile."""
+    for base in range(first, last, step):
+        socks = []
+        try:
+            for port in range(base, base + count):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", port))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise AssertionError(f"no {count} free UDP ports in {first}..{last}")
+
+
+class UdpPeer:
+    """A ground-station socket sending to one vehicle port and decoding every reply
+    (non-blocking; :meth:`read` drains what arrived)."""
+
+    def __init__(self, port: int, source_system: int = GCS_SYSID, source_component: int = GCS_COMPID):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.setblocking(False)
+        self.dest = ("127.0.0.1", port)
+        self.encoder = M.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
+        self.parser = M.MAVLink(None)
+        self.messages: list = []
+
+    def send(self, msg) -> None:
+        self.sock.sendto(msg.pack(self.encoder), self.dest)
+
+    def heartbeat(self) -> None:
+        self.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3))
+
+    def request_version(self, target: int) -> None:
+        self.send(M.MAVLink_command_long_message(target, 1, M.MAV_CMD_REQUEST_MESSAGE, 0,
+                                                 M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0))
+
+    def read(self) -> list:
+        while True:
+            try:
+                data = self.sock.recv(65535)
+            except BlockingIOError:
+                return self.messages
+            self.messages += [m for m in (self.parser.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+
+    def sources(self, kind: str) -> set[int]:
+        """System ids that sent ``kind`` so far."""
+        return {m.get_srcSystem() for m in self.read() if m.get_type() == kind}
+
+    def close(self) -> None:
+        self.sock.close()
 
 
 def wait_until(condition: Callable[[], object], timeout: float, what: str, interval: float = 0.02):

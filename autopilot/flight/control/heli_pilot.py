@@ -104,15 +104,17 @@ class HeliPilot:
         self.outputs = (0.0, 0.0, trim.col_land_min, trim.yaw_trim)
 
     def fly_to(self, nav: NavState, dt: float, pos, vel_ff=(0.0, 0.0, 0.0), yaw: float | None = None,
-               climb_rate: float | None = None, on_ground: bool = False, injection=None) -> None:
-        """Hold or track ``pos`` (estimator NED) with velocity feed-forward ``vel_ff``.
+               climb_rate: float | None = None, on_ground: bool = False, injection=None,
+               acc_ff=(0.0, 0.0, 0.0)) -> None:
+        """Hold or track ``pos`` (estimator NED) with velocity feed-forward ``vel_ff``
+        (and acceleration feed-forward ``acc_ff``, NED m/s/s).
 
         ``pos`` may be ``None`` to fly ``vel_ff`` only. ``on_ground`` relaxes the
         horizontal loop (taking off: the skids still hold the vehicle).
         ``injection`` (:class:`autopilot.flight.sysid.Injection`) adds a system-
         identification input at the angle, rate or mixer level.
         """
-        out = self.position.update(nav, dt, pos, vel_ff, climb_rate=climb_rate, relax_xy=on_ground)
+        out = self.position.update(nav, dt, pos, vel_ff, acc_ff, climb_rate=climb_rate, relax_xy=on_ground)
         self.accel_target = out.accel_ned
         roll, pitch = out.roll, out.pitch
         yaw_rate, rates = 0.0, [0.0, 0.0, 0.0]

@@ -148,6 +148,8 @@ class HeliPositionControl:
                 vn = lim.posxy_p * (pos[0] - p[0]) + vel_ff[0]
                 ve = lim.posxy_p * (pos[1] - p[1]) + vel_ff[1]
             vn, ve = constrain_norm2(vn, ve, lim.vel_xy_max)
+            if self.velocity_adjust is not None:  # separation from other vehicles (flight/avoidance)
+                vn, ve = self.velocity_adjust(vn, ve)
             self.vel_target = (vn, ve, self.vel_target[2])
             limited = self._xy_limited
             an = self.vel_n.update(vn, v[0], dt, limit=limited) + acc_ff[0]
@@ -188,3 +190,4 @@ class HeliPositionControl:
 
     _xy_limited = False
     _z_limited = False
+    velocity_adjust = None  # callable(vn, ve) -> (vn, ve), set by the separation keeping

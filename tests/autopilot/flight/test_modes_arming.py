@@ -71,7 +71,7 @@ def test_arming_refused_in_a_mode_that_does_not_allow_it():
 @pytest.mark.parametrize("number, outcome, words", [
     (42, Outcome.UNSUPPORTED, "unknown mode 42"),
     (25, Outcome.DENIED, "enter SYSTEMID from a hover"),
-    (23, Outcome.UNSUPPORTED, "FOLLOW (23) is reserved"),
+    (23, Outcome.DENIED, "Set FOLL_ENABLE = 1"),
     (3, Outcome.DENIED, "no mission loaded"),
     (6, Outcome.DENIED, "landed"),
 ])

@@ -131,13 +131,50 @@ def test_too_many_items_get_no_space(rig):
     assert out.of("MISSION_REQUEST_INT") == [] and "at most 50" in texts[-1]
 
 
-def test_item_ahead_of_sequence_is_invalid_sequence(rig):
+@pytest.mark.timeout(10)
+def test_item_ahead_of_sequence_is_answered_by_requesting_the_expected_one(rig):
     server, flight, _, out, _ = rig
+    items = plan(3)
     server.handle_mission_count(count(3))
+    server.handle_mission_item_int(items[0])
+    server.handle_mission_item_int(items[2])  # overtook item 1 on a jittery link
+    assert [r.seq for r in out.of("MISSION_REQUEST_INT")] == [0, 1, 1]
+    assert out.of("MISSION_ACK") == [] and flight.called("set_mission") == []
+    server.handle_mission_item_int(items[1])
+    server.handle_mission_item_int(items[2])
+    assert out.last("MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
+    (applied,), = flight.called("set_mission")
+    assert [it.lat_deg for it in applied] == pytest.approx([47.4, 47.401, 47.402])
+
+
+@pytest.mark.timeout(10)
+def test_items_of_a_replaced_attempt_do_not_end_the_new_one(rig):
+    server, flight, _, out, _ = rig
+    items = plan(4)
+    server.handle_mission_count(count(4))
+    for item in items[:3]:
+        server.handle_mission_item_int(item)
+    server.handle_mission_count(count(4))  # the ground station starts over
+    server.handle_mission_item_int(items[3])  # still on its way from the first attempt
+    assert out.of("MISSION_ACK") == [] and out.last("MISSION_REQUEST_INT").seq == 0
+    upload(server, items)
+    assert out.last("MISSION_ACK").type == M.MAV_MISSION_ACCEPTED and len(flight.mission()) == 4
+
+
+@pytest.mark.timeout(10)
+def test_default_upload_gives_up_eight_seconds_after_the_last_item():
+    clock, out = FakeClock(), Outbox()
+    flight = FakeFlight(**HOME)
+    server = MissionServer(flight, out.append, clock, lambda *a: None, flight.status)
+    server.handle_mission_count(count(2))
     server.handle_mission_item_int(wp(0))
-    server.handle_mission_item_int(wp(2))
-    assert out.last("MISSION_ACK").type == M.MAV_MISSION_INVALID_SEQUENCE
-    assert flight.called("set_mission") == []
+    for _ in range(31):  # to 7.75 s
+        clock.advance(0.25)
+        server.update()
+    assert out.of("MISSION_ACK") == [] and len(out.of("MISSION_REQUEST_INT")) == 1 + 1 + 7
+    clock.advance(0.25)
+    server.update()
+    assert out.last("MISSION_ACK").type == M.MAV_MISSION_OPERATION_CANCELLED
 
 
 def test_duplicate_item_is_answered_with_the_expected_request(rig):

@@ -6,7 +6,9 @@
   duplication, 10 % reordering and 50 ms + up to 200 ms of jitter each way: a full
   parameter download, a 100-item mission upload and an on-board log download must all
   complete and be exactly right (checked against a lossless pymavlink monitor and the
-  log file on the vehicle's disk);
+  log file on the vehicle's disk). One seed here, at real time (the upload alone takes
+  about 95 s); `test_mission_protocol_lossy.py` runs the two mission state machines
+  against each other through the same impairments over many seeds in simulated time;
 * a 10 s link cut in the middle of each of the three transfers (the ground station's
   link-lost limit raised to 30 s): each one resumes after the cut and completes.
 
@@ -18,8 +20,6 @@ import time
 import zlib
 
 import pytest
-
-from gcs.services.mission import MissionRejected
 
 from gcs.relay import LossyRelay
 from tests.system.gcs.support import (f32, make_mission, mavlink, message_values, wait_until,
@@ -67,11 +67,7 @@ def _check(ap, params, reference, mission, log, on_disk):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, raises=MissionRejected, reason=(
-    "known issue: with 200 ms jitter an item can arrive ahead of the one the vehicle expects; "
-    "our mission server then ends the upload with INVALID_SEQUENCE (ArduPilot acks it and "
-    "carries on, and the GCS would have to ignore that ack mid-upload). Passes on most seeds."))
-@pytest.mark.timeout(240)
+@pytest.mark.timeout(400)  # the upload takes about 95 s, 1 in 1000 simulated runs 240 s
 def test_bursty_loss_and_jitter(autopilot, ground_station, gcs_port, tmp_path, capsys):
     relay = LossyRelay(("127.0.0.1", 0), ("127.0.0.1", gcs_port), loss=0.3, duplicate=0.05,
                        reorder=0.1, delay=0.05, jitter=0.2, burst=3.0, seed=5).start()

@@ -1,7 +1,8 @@
 """AUTO (10): fly the uploaded mission.
 
-NAV items become tracks, loiters, a take-off or a landing approach. When the
-mission ends the plane switches to RTL and loiters over home, as ArduPilot's
+NAV items become tracks, loiters, a take-off or a landing approach; terrain-frame
+waypoints become terrain-following tracks (:mod:`~autopilot.flight.modes.plane.terrain`).
+When the mission ends the plane switches to RTL and loiters over home, as ArduPilot's
 plane does ("Mission complete, changing mode to RTL").
 """
 
@@ -11,9 +12,13 @@ from autopilot.flight.mission import commands as cmd
 from autopilot.flight.modes.base import Mode
 from autopilot.flight.modes.plane.behaviours import Landing, Loiter, Takeoff, Track
 from autopilot.flight.modes.plane.rtl import home_loiter
+from autopilot.flight.modes.plane.terrain import TerrainTrack, terrain_target
 from autopilot.interface import MissionItem
 
 __all__ = ["Auto"]
+
+_TERRAIN_COMMANDS = frozenset({cmd.NAV_WAYPOINT, cmd.NAV_LOITER_UNLIM, cmd.NAV_LOITER_TIME,
+                               cmd.NAV_LOITER_TURNS})
 
 
 class Auto(Mode):
@@ -49,10 +54,16 @@ class Auto(Mode):
         fc = self.fc
         c = item.command
         target = fc.item_position(item)
+        # Take-off and landing stay on the simulated (flat) ground; the rest may follow terrain.
+        above_terrain = terrain_target(fc, item, seq) if c in _TERRAIN_COMMANDS else None
+        if above_terrain is not None:
+            target = above_terrain
         origin = self._origin()
         if c == cmd.NAV_TAKEOFF:
             alt = fc.item_altitude_rel(item)
             self._action = Takeoff(fc, alt, min_pitch_deg=item.param1)
+        elif c == cmd.NAV_WAYPOINT and above_terrain is not None:
+            self._action = TerrainTrack(fc, target, origin=origin, radius=item.param2, agl=item.alt, seq=seq)
         elif c == cmd.NAV_WAYPOINT:
             self._action = Track(fc, target, origin=origin, radius=item.param2)
         elif c == cmd.NAV_LOITER_TIME:
