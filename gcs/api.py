@@ -24,6 +24,7 @@ import threading
 
 from gcs.errors import GcsError, VehicleNotFoundError
 from gcs.files.tlog import TlogWriter
+from gcs.group import Group
 from gcs.link.hub import GCS_COMPONENT_ID, GCS_SYSTEM_ID, Hub
 from gcs.link.signing import read_key_file
 from gcs.vehicle import Vehicle
@@ -117,6 +118,10 @@ class AsyncGroundStation:
         if system_id not in self.vehicles:
             await self.hub.wait_for_system(system_id, timeout)
         return self.vehicles[system_id]
+
+    def group(self, system_ids=None):
+        """A `gcs.group.Group` of these system ids (None: every vehicle heard)."""
+        return Group(self, system_ids)
 
     async def close(self):
         """Stop every vehicle and close the links and log."""
@@ -239,6 +244,10 @@ class GroundStation:
     def vehicles(self):
         """System ids heard so far."""
         return sorted(self._gs.vehicles)
+
+    def group(self, system_ids=None):
+        """A `gcs.group.Group` (None: every vehicle heard) whose operations block."""
+        return BlockingProxy(self._gs.group(system_ids), self._run)
 
     def call(self, coro):
         """Run any coroutine on the core's loop and return its result."""

@@ -243,16 +243,18 @@ class Vehicle:
 
     # --- actions ---------------------------------------------------------------------
     async def arm(self, force=False, wait=True, timeout=5.0):
-        """Arm; with `wait`, return once the heartbeat shows armed."""
-        await self.commands.arm(force)
+        """Arm; with `wait`, return once the heartbeat shows armed. Returns the `CommandAck`."""
+        ack = await self.commands.arm(force)
         if wait:
             await self.wait_for(lambda s: s.armed, timeout, "armed in the heartbeat")
+        return ack
 
     async def disarm(self, force=False, wait=True, timeout=5.0):
-        """Disarm; with `wait`, return once the heartbeat shows disarmed."""
-        await self.commands.disarm(force)
+        """Disarm; with `wait`, return once the heartbeat shows disarmed. Returns the `CommandAck`."""
+        ack = await self.commands.disarm(force)
         if wait:
             await self.wait_for(lambda s: not s.armed, timeout, "disarmed in the heartbeat")
+        return ack
 
     async def set_mode(self, name, wait=True, timeout=5.0):
         """Switch to an ArduPilot mode by name (e.g. ``GUIDED``).
@@ -263,12 +265,17 @@ class Vehicle:
             The name is not valid for this vehicle type (the message lists the valid ones).
         CommandError
             The vehicle refused.
+
+        Returns
+        -------
+        CommandAck
         """
         number = mode_number(self.state.mav_type, name)
-        await self.commands.set_mode_number(number)
+        ack = await self.commands.set_mode_number(number)
         if wait:
             await self.wait_for(lambda s: s.custom_mode == number, timeout,
                                 f"mode {name.upper()} in the heartbeat")
+        return ack
 
     async def takeoff(self, altitude, wait=False, timeout=60.0):
         """Take off to `altitude` m above home.

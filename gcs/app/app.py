@@ -51,6 +51,8 @@ class GroundStationApp(App):
         Binding("f4", "switch_mode('tune')", "tune"),
         Binding("f5", "switch_mode('logs')", "logs"),
         Binding("a", "arm", "arm"),
+        Binding("A", "arm_all", "arm all", show=False),
+        Binding("M", "mode_all", "mode all", show=False),
         Binding("d", "disarm", "disarm"),
         Binding("m", "mode", "mode"),
         Binding("t", "takeoff", "takeoff"),
@@ -150,6 +152,30 @@ class GroundStationApp(App):
             self.show_report_text("arm cancelled")
             return
         self.show_report(await self.session.arm(sysid))
+
+    def action_arm_all(self):
+        self.arm_all_flow()
+
+    @work(group="command")
+    async def arm_all_flow(self):
+        """Confirm, then arm every vehicle (one line with each ACK counted)."""
+        count = len(self.fleet)
+        if not await self._confirm(f"Arm ALL {count} vehicles? Motors will start.", "Arm all"):
+            self.show_report_text("arm all cancelled")
+            return
+        self.show_report(await self.session.arm_all())
+
+    def action_mode_all(self):
+        self.mode_all_flow()
+
+    @work(group="command")
+    async def mode_all_flow(self, name=None):
+        """Choose a mode every vehicle knows (or use `name`) and switch them all."""
+        if name is None:
+            name = await self.push_screen_wait(ModeSelectScreen(self.session.common_mode_names()))
+            if name is None:
+                return
+        self.show_report(await self.session.set_mode_all(name))
 
     def action_disarm(self):
         self.disarm_flow()
@@ -289,6 +315,8 @@ class GroundStationApp(App):
         yield from super().get_system_commands(screen)
         commands = [
             ("Arm", "arm the selected vehicle (asks first)", self.action_arm),
+            ("Arm all", "arm every vehicle (asks first)", self.action_arm_all),
+            ("Mode all...", "switch every vehicle to one mode", self.action_mode_all),
             ("Disarm", "disarm the selected vehicle", self.action_disarm),
             ("Mode...", "choose a flight mode", self.action_mode),
             ("Take off", "take off to an altitude", self.action_takeoff),

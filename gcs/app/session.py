@@ -16,13 +16,16 @@ from pathlib import Path
 
 from gcs.api import connect_async
 from gcs.errors import FileFormatError, GcsError, UnknownModeError
+from gcs.excitation import ExcitationRefused, abort_excitation, run_excitation
 from gcs.files import read_mission_file
 from gcs.files.param_file import read_param_file, write_param_file
 from gcs.files.plan import Plan, write_plan
 from gcs.files.tlog import TlogWriter, iter_tlog_packets
 from gcs.files.wpl import write_wpl
+from gcs.formation.geometry import ned_offset  # flat earth; re-exported for the widgets
 from gcs.link.codec import mavlink
 from gcs.link.url import parse_connection_string
+from gcs.logs_command import download_and_save
 from gcs.services.param import diff_params
 
 __all__ = ["Session", "Report", "LogEntry", "VehicleView", "History", "Severity",
@@ -30,7 +33,6 @@ __all__ = ["Session", "Report", "LogEntry", "VehicleView", "History", "Severity"
 
 # a vehicle silent for longer than this is shown stale, s
 STALE_AFTER = 1.5
-_METRES_PER_DEGREE = 111318.84502145034
 _STATUS_NAMES = {k: e.name[len("MAV_STATE_"):] for k, e in mavlink.enums["MAV_STATE"].items()}
 _FIX_NAMES = {0: "NO GPS", 1: "NO FIX", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK FLOAT",
               6: "RTK FIXED", 7: "STATIC", 8: "PPP"}
@@ -57,13 +59,6 @@ def system_status_name(status):
 def gps_fix_name(fix_type):
     """GPS_FIX_TYPE as a short name, ``-`` if unknown."""
     return "-" if fix_type is None else _FIX_NAMES.get(fix_type, str(fix_type))
-
-
-def ned_offset(lat, lon, ref_lat, ref_lon):
-    """North and east metres of (lat, lon) from (ref_lat, ref_lon), flat earth."""
-    north = (lat - ref_lat) * _METRES_PER_DEGREE
-    east = (lon - ref_lon) * _METRES_PER_DEGREE * math.cos(math.radians(0.5 * (lat + ref_lat)))
-    return north, east
 
 
 @dataclass(frozen=True)
@@ -414,6 +409,8 @@ class Session:
             raise
         except Exception as exc:  # a bug: still one line, never a traceback
             return self._report(False, f"{label}: internal error ({type(exc).__name__}): {exc}")
+        if callable(done_text):
+            done_text = done_text(value)
         return self._report(True, done_text or f"{label}: accepted (MAV_RESULT_ACCEPTED)", value)
 
     # --- commands --------------------------------------------------------------------
@@ -457,6 +454,33 @@ class Session:
     async def pause_mission(self, system_id):
         """Pause: hold position in LOITER (resume with mission start or AUTO)."""
         return await self._run(system_id, "mission pause", lambda v: v.set_mode("LOITER"))
+
+    # --- every vehicle at once (gcs.group: one result per system id) ---------------------
+    def common_mode_names(self):
+        """Mode names every vehicle heard knows (copters and planes differ)."""
+        names = None
+        for sysid in self.system_ids():
+            mine = set(self.gs.vehicles[sysid].mode_names)
+            names = mine if names is None else names & mine
+        return sorted(names or ())
+
+    async def _run_group(self, label, operation):
+        if self.gs is None or not self.gs.vehicles:
+            return self._report(False, f"{label}: no vehicles")
+        try:
+            result = await operation(self.gs.group())
+        except GcsError as exc:
+            return self._report(False, f"{label} refused: {exc}")
+        return self._report(result.ok, result.summary(label), result)
+
+    async def arm_all(self):
+        """Arm every vehicle; the report counts the ACKs and names who refused."""
+        return await self._run_group("arm all", lambda group: group.arm())
+
+    async def set_mode_all(self, name):
+        """Switch every vehicle to mode `name`."""
+        return await self._run_group(f"mode {name.strip().upper()} all",
+                                     lambda group: group.set_mode(name))
 
     async def go_to(self, system_id, latitude_deg, longitude_deg, altitude):
         """Fly to a point in GUIDED (DO_REPOSITION), altitude above home."""
@@ -540,13 +564,46 @@ class Session:
         if self.has_params(system_id, "SID_"):
             return True
         v = self.vehicle(system_id)
-        if v is None or v.params.cache:
-            return False  # a vehicle whose list we have and that lacks them
+        if v is None:
+            return False
+        # ask even when some parameters are cached: the vehicle broadcasts the ones its
+        # own code changes (COMPASS_DEC at the first fix), so a cache is no full list
         try:
             await v.params.read("SID_AXIS", timeout=0.5, retries=1)
         except GcsError:
             return False
         return True
+
+    async def run_excitation(self, system_id, spec, progress=None):
+        """Fly an `ExcitationSpec` (gcs.excitation); ok only when it ran to its end.
+
+        ``progress(elapsed_s, record_s)`` follows the vehicle's clock.
+        """
+        async def fly(v):
+            try:
+                return await run_excitation(v, spec, progress=progress, note=self.note)
+            except ExcitationRefused as exc:
+                raise GcsError(exc.reason) from None  # _run words it "excitation refused: ..."
+
+        report = await self._run(system_id, "excitation", fly,
+                                 lambda outcome: f"excitation {outcome.result}")
+        if report.ok and not report.value.finished:
+            return Report(False, report.text, report.value)
+        return report
+
+    async def abort_excitation(self, system_id):
+        """Stop the vehicle's excitation (aux 184 low: it fades the input out)."""
+        return await self._run(system_id, "excitation abort", abort_excitation,
+                               "excitation abort accepted (the vehicle fades the input out)")
+
+    async def download_log(self, system_id, out=None, progress=None):
+        """Download the latest on-board log and save it as ``gcs logs download`` does."""
+        def saved(value):
+            path, download = value
+            check = {True: ", CRC-32 verified", None: "", False: ", CRC-32 MISMATCH"}[download.verified]
+            return f"log {download.log_id}: {download.size} bytes saved to {path}{check}"
+        return await self._run(system_id, "log download",
+                               lambda v: download_and_save(v, None, out, progress=progress), saved)
 
     def read_param_file(self, path):
         """Read a .param file; the `Report` value is the name → value dict."""

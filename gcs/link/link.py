@@ -67,6 +67,11 @@ class Link:
         """True if `system_id` has been heard on this link."""
         return system_id in self._routes
 
+    def peer_of(self, system_id):
+        """The peer `system_id` was last heard from on this link, or None (several
+        systems may share one peer: a swarm process on one port)."""
+        return self._routes.get(system_id)
+
     def send(self, msg):
         """Encode `msg` and send it towards its target system.
 
