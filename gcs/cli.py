@@ -22,11 +22,14 @@ import enum
 import sys
 
 from gcs import excite_command, logs_command, relay_command, signing_command, tune_command
+from gcs.formation import command as formation_command
 from gcs.ident import command as ident_command
+from gcs.route import command as route_command
 from gcs.synth import command as synth_command
+from gcs.verify import command as bench_command
 from gcs.api import connect_async
 from gcs.errors import (ConnectionStringError, FileFormatError, GcsError, LinkError,
-                        LinkLostError, OperationTimeout, UnknownModeError,
+                        LinkLostError, OperationTimeout, RouteError, UnknownModeError,
                         VehicleNotFoundError)
 from gcs.files import read_mission_file
 from gcs.files.param_file import read_param_file, write_param_file
@@ -140,7 +143,10 @@ def build_parser():
     # Offline work on files: no link, so these run their own ``func`` directly.
     ident_command.add_parser(sub).set_defaults(func=ident_command.run)
     synth_command.add_parser(sub).set_defaults(func=synth_command.run)
+    bench_command.add_parser(sub).set_defaults(func=bench_command.run)
     relay_command.add_parser(sub).set_defaults(func=relay_command.run)
+    route_command.add_parser(sub)  # offline too; ``plan`` and ``check`` set their own ``func``
+    formation_command.add_parser(sub)  # opens its own links: its ``func`` runs it
     return parser
 
 
@@ -160,9 +166,10 @@ def main(argv=None):
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except KeyboardInterrupt:
         return _fail(ExitCode.INTERRUPTED, "interrupted")
-    except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError,
+    except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError, RouteError,
             excite_command.ExciteInputError, logs_command.LogsInputError,
-            signing_command.SigningKeyError, tune_command.TuneInputError) as exc:
+            signing_command.SigningKeyError, tune_command.TuneInputError,
+            formation_command.FormationInputError, formation_command.PathError) as exc:
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except (VehicleNotFoundError, LinkLostError) as exc:
         return _fail(ExitCode.NO_VEHICLE, str(exc))

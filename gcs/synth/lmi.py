@@ -144,12 +144,21 @@ def _problem(mp, region, gamma, nu, use_h2, use_hinf, eps, bound, strictly_prope
     return prob, dict(X=X, Y=Y, Ah=Ah, Bh=Bh, Ch=Ch, Dh=Dh, nu=nuv, gamma=gam, t=t)
 
 
+# Clarabel can stop with NumericalError a hair short of its tight default tolerances on
+# these badly scaled problems (seen with near-integrator plants); the retry accepts such a
+# near-optimal point as "optimal_inaccurate" — every design is verified on the closed loop.
+_RELAXED = dict(reduced_tol_gap_rel=1e-3, reduced_tol_gap_abs=1e-3, reduced_tol_feas=1e-6)
+
+
 def _solve(prob):
     import cvxpy as cp
     try:
         prob.solve(solver=_SOLVER)
     except cp.error.SolverError as exc:
-        return f"solver error: {exc}"
+        try:
+            prob.solve(solver=_SOLVER, **_RELAXED)
+        except cp.error.SolverError:
+            return f"solver error: {exc}"
     return prob.status
 
 

@@ -1,0 +1,445 @@
+"""The altitude-loop design chain: identification experiment → model → controllers.
+
+1. :func:`sweep_batch`: a closed-loop chirp flown by the batched simulator (the
+   plane's full nonlinear model with the emulator's attitude loops and autothrottle):
+   a stabilising proportional gain ``K_ID`` flies the altitude loop (the seed paper
+   identifies h from δe in closed loop with k = −0.002 because the open loop is
+   unstable), the chirp is added to its input as the SID axis-23 offset is, and the
+   loop input, the pitch demand and the height are recorded. The same experiment flown
+   by the emulator (``tests/system/altitude_design.sweep``) gives the same rows' shape;
+2. :func:`identify`: the pitch-demand → height frequency response by the indirect
+   method (H_r→h / H_r→θ, unbiased by the feedback), a transfer-function fit with a
+   slow pole at −ε standing for the integrator (H∞ synthesis needs no pole on the
+   imaginary axis), and a multiplicative uncertainty weight W2hat bounding the fit
+   error in the band and a 0.1 s lag beyond;
+3. :func:`synthesise`: Franchek weights, H∞ (mixsyn) for γ, then the mixed H2/H∞ LMI
+   design with a pole region, reduction, the verification gate and Tustin at 100 Hz;
+   :func:`preview_design`: the preview LQR on the same identified model (integrator
+   restored) with a Kalman filter on the measured height.
+
+:func:`paper_controllers` returns the three controllers of the seed paper's comparison,
+from the cached design file (``data/paper_design.json``) or designed afresh
+(``redo=True``, a few seconds); :func:`write_design` writes that file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import VerifyError
+
+__all__ = ["DT", "K_ID", "BAND", "EPS", "Design", "DESIGN", "PAPER_DESIGN", "identification_params",
+           "controller_file", "identify", "frequency_response", "synthesise", "chirp", "sweep_batch",
+           "robust_controller", "integrator_model", "height_rate_model", "design_paper", "with_design",
+           "preview_design", "paper_controllers", "write_design", "read_design", "DESIGN_FILE",
+           "PaperDesign"]
+
+DT = 0.01
+K_ID = 0.02          # rad of pitch demand per m of height error: the identification loop
+BAND = (0.2, 4.5)    # rad/s: what a 150 s chirp of 0.02-1 Hz supports
+EPS = 0.05           # rad/s: the integrator's stand-in pole
+DESIGN_FILE = "paper_design.json"
+_FORMAT = "skyloop-altitude-design"
+
+
+@dataclass(frozen=True)
+class Design:
+    """Specifications and design choices of the altitude controller.
+
+    kappa : pitch-demand limit (rad) = TECS_PITCH_MAX; delta, hbar : error limit and
+    step (m) of the step-through-G_R specification; G_R a 3 s first-order approach with
+    a 0.5 s lag (the TECS reference shaping); boost/corner : W1 low-frequency boost;
+    scale : design output unit (1/scale m) which sets the weight of the control-effort
+    (w3) and input-disturbance (rho) channels against the plant; region : closed-loop
+    pole region; gamma_factor : γ over the H∞ optimum for the mixed design;
+    w3_corner/w3_rise : when set, the control-effort weight rises from w3 by the factor
+    w3_rise above w3_corner rad/s (first order, a pole at w3_rise·w3_corner inside the
+    region), which rolls the controller off where only measurement noise lives;
+    h2_noise : gain of the measurement-noise input of the H2 channel.
+    """
+
+    kappa: float = 0.26
+    delta: float = 10.0
+    hbar: float = 20.0
+    boost: float = 10.0
+    corner: float = 0.3
+    scale: float = 0.03
+    w3: float = 0.01
+    rho: float = 1.0
+    region: str = "halfplane:0.002,disc:50"
+    gamma_factor: float = 2.0
+    w3_corner: float | None = None
+    w3_rise: float = 1.0
+    h2_noise: float = 0.1
+
+
+DESIGN = Design()
+# For the seed paper's benchmark: the same specifications, with the control effort
+# weighted up above the loop's bandwidth so 0.9 m² of white altitude noise per 100 Hz
+# sample does not reach the elevator (a controller with a 1.2 rad/m feed-through
+# would turn σ ≈ 0.95 m into a pitch demand pinned at its limits).
+PAPER_DESIGN = Design(w3_corner=0.2, w3_rise=200.0)
+
+
+def identification_params(gain=K_ID, umax=0.26):
+    """A static-gain SSC set (order 0, D = gain), as ``gcs.synth.export`` writes it."""
+    import control as ct
+
+    from gcs.synth.export import controller_params
+
+    return controller_params(ct.ss([], [], [], [[gain]], DT), -umax, umax)
+
+
+def controller_file(path, Kd, report, kappa=DESIGN.kappa):
+    """Export through the gate (``gcs.synth.export.export_controller``); returns the dict."""
+    from gcs.synth.export import export_controller
+
+    return export_controller(path, Kd, report, -kappa, kappa)
+
+
+def frequency_response(rows):
+    """Pitch demand → height response of a closed-loop sweep by the indirect method (H_r→h / H_r→θ)."""
+    from gcs.ident.frequency import FrequencyResponse, SpectralOptions, frequency_responses
+
+    r, theta, h = np.asarray(rows, float).T
+    frs = frequency_responses((r - r.mean())[:, None], np.column_stack([theta - theta.mean(),
+                                                                        h - h.mean()]),
+                              DT, input_names=["r"], output_names=["theta", "h"],
+                              options=SpectralOptions(band=(BAND[0], 6.0)))
+    frt, frh = frs[("r", "theta")], frs[("r", "h")]
+    return FrequencyResponse(omega=frt.omega, response=frh.response / frt.response,
+                             coherence=np.minimum(frt.coherence, frh.coherence),
+                             random_error=np.maximum(frt.random_error, frh.random_error),
+                             averages=frt.averages, input_name="pitch_demand", output_name="height",
+                             input_unit="rad", output_unit="m", kind="composite")
+
+
+def identify(rows):
+    """Nominal plant P0 (pitch demand rad → height m) and uncertainty weight W2hat.
+
+    ``rows``: (loop-input offset m, pitch demand rad, height m) per 100 Hz sample.
+    Returns (P0, W2hat, frequency response, fit).
+    """
+    import control as ct
+
+    from gcs.ident.tffit import fit_transfer_function
+    from gcs.ident.uncertainty import fit_multiplicative_weight
+
+    fr = frequency_response(rows)
+    fit = fit_transfer_function(fr, 0, 1, band=BAND, n_points=30,
+                                known_factor=lambda w: 1.0 / (1j * w + EPS))
+    P0 = ct.tf(fit.num, np.polymul([1.0, EPS], fit.den))
+    w = fr.omega
+    ok = fr.good(0.6) & (w <= BAND[1])
+    rel = np.abs(fr.response[ok] / np.array([complex(P0(1j * x)) for x in w[ok]]) - 1.0)
+    above = np.geomspace(5.0, 100.0, 12)
+    envelope = np.concatenate([np.maximum(rel, 0.1),
+                               np.maximum(rel.max(), 1.5 * np.abs(np.exp(-1j * above * 0.1) - 1))])
+    W2hat = fit_multiplicative_weight(np.concatenate([w[ok], above]), envelope, order=1)[0]
+    return P0, W2hat, fr, fit
+
+
+def _w3(design):
+    import control as ct
+
+    if design.w3_corner is None or design.w3_rise == 1.0:
+        return design.w3
+    a = design.w3_corner
+    return design.w3 * ct.tf([1.0 / a, 1.0], [1.0 / (design.w3_rise * a), 1.0])
+
+
+def synthesise(P0, W2hat, design=DESIGN):
+    """Mixed H2/H∞ altitude controller; returns (discrete controller in m → rad, GateReport, info)."""
+    import control as ct
+
+    from gcs.synth import (GateSpec, discretize_controller, franchek_weights, hinf_mixsyn,
+                           mixed_synthesis, parse_region, reduce_controller, verify_design)
+    from gcs.synth._lti import freqresp_mag
+    from gcs.synth.gate import loop_functions
+
+    s = ct.tf("s")
+    G_R = 1 / ((3 * s + 1) * (0.5 * s + 1))
+    lam = design.scale
+    Ps = P0 * lam
+    hbar, delta = design.hbar * lam, design.delta * lam
+    fw = franchek_weights(Ps, W2hat, G_R, design.kappa, delta, hbar,
+                          low_frequency_boost=design.boost, boost_corner=design.corner)
+    w3 = _w3(design)
+    hres = hinf_mixsyn(Ps, fw.W1, fw.W2, w3, rho=design.rho, factor=design.gamma_factor)
+    region = parse_region(design.region)
+    mres = mixed_synthesis(Ps, hres.gamma, fw.W1, fw.W2, w3, design.rho, region,
+                           h2_noise=design.h2_noise)
+    red = reduce_controller(mres.controller, None, max_pole=1.0 / DT)
+    # Franchek's |W1 S| + |W2 T| < 1 is a sufficient condition for the step specs; the
+    # gate checks those specs directly (peak_control, peak_error), so the weights are
+    # not passed and the sum is reported in `info` instead
+    spec = GateSpec(dt=DT, region=region, W2hat=W2hat, G_R=G_R, kappa=design.kappa, hbar=hbar,
+                    delta=delta)
+    report = verify_design(Ps, mres.controller, spec, reduced=red.controller)
+    lf = loop_functions(ct.ss(Ps), red.controller)
+    omega = np.geomspace(1e-3, 1e3, 4000)
+    franchek = float(np.max(freqresp_mag(ct.series(lf["S"], ct.ss(fw.W1)), omega)
+                            + freqresp_mag(ct.series(lf["T"], ct.ss(fw.W2)), omega)))
+    K = red.controller * lam        # u = K e with e in metres
+    _gm, _pm, _sm, _wg, wc, _ws = ct.stability_margins(ct.series(ct.ss(K), ct.ss(P0)))
+    Kd = discretize_controller(K, DT, float(wc) if np.isfinite(wc) and 0 < wc < np.pi / DT else None)
+    info = dict(gamma_opt=hres.gamma_opt, gamma=hres.gamma, hinf=mres.hinf_norm, h2=mres.h2_norm,
+                order=red.order, crossover=float(wc), franchek_sum=franchek)
+    return Kd, report, info
+
+
+# ------------------------------------------------------------------ identification flight
+def chirp(t, magnitude, f_start, f_stop, record, fade_in, fade_out):
+    """ArduPilot's exponential chirp (two dwell cycles at ``f_start``, raised-cosine fades)."""
+    t = np.asarray(t, float)
+    tc = 2.0 / f_start
+    w0, w1 = 2 * math.pi * f_start, 2 * math.pi * f_stop
+    B = math.log(w1 / w0)
+    span = record - tc
+    win = np.where(t <= fade_in, 0.5 - 0.5 * np.cos(math.pi * np.clip(t, 0, fade_in) / fade_in), 1.0)
+    tail = t - (record - fade_out)
+    win = np.where(tail > 0, 0.5 - 0.5 * np.cos(math.pi * np.clip(tail, 0, fade_out) / fade_out + math.pi),
+                   win)
+    phase = np.where(t <= tc, w0 * (t - tc), (w0 * span / B) * (np.exp(B * np.maximum(t - tc, 0) / span) - 1))
+    return np.where((t <= 0) | (t > record), 0.0, magnitude * win * np.sin(phase))
+
+
+def sweep_batch(duration=150.0, magnitude=4.0, f_start=0.02, f_stop=1.0, settle=10.0, params=None):
+    """The closed-loop chirp flown by the batched simulator; rows (offset, pitch demand, height).
+
+    The SSC identification set (static gain ``K_ID``, limits ±0.26 rad) flies level at
+    100 m and 25 m/s; after ``settle`` s the chirp (SID_MAGNITUDE 4 m, 0.02–1 Hz, 5 s
+    fade-in, 2 s fade-out, as the emulator's sweep) is added to the loop input.
+    ``params``: a list of airframe parameter sets flown in one batch (a list of row
+    arrays is returned); default the nominal airframe (one array).
+    """
+    from sim.fixedwing import FixedWingParams
+
+    from .batchsim import RunDraws, SimSetup, simulate
+    from .controllers import StateSpaceController
+    from .reference import Reference
+
+    steps = int(round((settle + duration) / DT))
+    t = np.arange(steps + 2) * DT
+    offset = chirp(t - settle, magnitude, f_start, f_stop, duration, 5.0, 2.0)
+    flat = np.full(t.size, 100.0)
+    ref = Reference("time", 0.0, DT, flat, flat + offset)   # the offset enters after shaping
+    ident = StateSpaceController("identification gain", np.zeros((0, 0)), np.zeros(0), np.zeros(0),
+                                 K_ID, DT, -0.26, 0.26)
+    setup = SimSetup(duration=settle + duration, reference=ref)
+    runs = [FixedWingParams()] if params is None else list(params)
+    n = len(runs)
+    draws = RunDraws(runs, np.full(n, np.inf), np.zeros(n), [np.random.SeedSequence(0)] * n)
+    traces = simulate(setup, ident, draws, trace=range(n)).traces
+    k0 = int(round(settle / DT))
+    rows = [np.column_stack([offset[:steps], traces[i]["pitch_demand"], traces[i]["height"]])[k0:]
+            for i in range(n)]
+    return rows[0] if params is None else rows
+
+
+# ------------------------------------------------------------------ controllers
+def robust_controller(Kd, P0, kappa, info=None, name="robust (mixed H2/Hinf)", airspeed=25.0):
+    """The discrete design as the ``SSC_*`` slot flies it (values float32, as the vehicle holds them)."""
+    import control as ct
+
+    from .controllers import StateSpaceController
+
+    K = ct.ss(Kd)
+    f32 = lambda m: np.asarray(m, np.float32).astype(float)  # noqa: E731
+    n = K.nstates
+    return StateSpaceController(
+        name, f32(K.A).reshape(n, n), f32(K.B).reshape(n), f32(K.C).reshape(n), float(f32(K.D).ravel()[0]),
+        float(K.dt), -kappa, kappa, airspeed=airspeed,
+        plant_num=tuple(float(v) for v in np.ravel(P0.num[0][0])),
+        plant_den=tuple(float(v) for v in np.ravel(P0.den[0][0])), info=dict(info or {}))
+
+
+def integrator_model(P0):
+    """P0 with its −ε stand-in pole put back on the origin (what the preview LQR is designed on)."""
+    import control as ct
+
+    num = np.ravel(P0.num[0][0])
+    den = np.ravel(P0.den[0][0])
+    q, r = np.polydiv(den, [1.0, EPS])
+    if np.max(np.abs(r)) > 1e-6 * np.max(np.abs(den)):
+        raise VerifyError("the model has no -EPS stand-in pole to restore as an integrator")
+    return ct.tf(num, np.polymul([1.0, 0.0], q))
+
+
+def height_rate_model(P):
+    """``b0 / (s² + a1 s + a0)`` realised with the states height and climb rate."""
+    import control as ct
+
+    num = np.trim_zeros(np.ravel(P.num[0][0]), "f")
+    den = np.ravel(P.den[0][0])
+    if num.size != 1 or den.size != 3:
+        raise VerifyError("a measured-state preview needs a model b0/(s^2 + a1 s + a0) "
+                          f"(states height and climb rate); the model has numerator {num} and "
+                          f"denominator {den}")
+    a2, a1, a0 = den
+    return ct.ss([[0.0, 1.0], [-a0 / a2, -a1 / a2]], [[0.0], [num[0] / a2]], [[1.0, 0.0]], [[0.0]])
+
+
+def preview_design(P0, Np=600, Q=50.0, R=10.0, tol=None, state="measured", noise_var=0.9,
+                   bias_var=1e-6, input_var=1e-4, kappa=0.26, name=None, airspeed=25.0):
+    """Preview LQR (``gcs.synth.preview``) on the identified model.
+
+    The model is P0 with the integrator restored, discretised by ZOH at ``DT``.
+    ``state="measured"``: realised in height and climb rate, which the controller reads
+    (the measured height, noise and all: the seed paper's full-state feedback);
+    ``state="kalman"``: a Kalman filter estimates the state and a constant input bias
+    (trim) from the measured height, ``noise_var`` m² per sample, the process noise an
+    input disturbance of ``input_var`` rad² and a bias walk of ``bias_var`` rad² per
+    sample. ``tol`` truncates the horizon where |K2| falls below ``tol`` × its peak for
+    good (the tuned horizon).
+    """
+    import control as ct
+    from scipy.linalg import solve_discrete_are
+
+    from gcs.synth import discretize_plant, preview_gains
+
+    from .controllers import PreviewController
+
+    model = integrator_model(P0)
+    Pd = ct.ss(discretize_plant(height_rate_model(model) if state == "measured" else model, DT))
+    pg = preview_gains(Pd, Np, Q, R, tol=tol)
+    A, B, C = Pd.A, Pd.B, Pd.C
+    nx = A.shape[0]
+    horizon = f"Np {Np}" if tol is None else f"tuned, {pg.horizon}"
+    if state == "measured":
+        return PreviewController(name or f"preview ({horizon})", A, B, C, pg.K1, pg.K2.ravel(),
+                                 np.zeros(0), DT, -kappa, kappa, int(Np), float(Q), float(R),
+                                 int(pg.horizon), state="measured", airspeed=airspeed,
+                                 info=dict(poles=[complex(p) for p in pg.closed_loop_poles]))
+    Aa = np.block([[A, B], [np.zeros((1, nx)), np.ones((1, 1))]])
+    Ca = np.hstack([C, np.zeros((1, 1))])
+    Ba = np.vstack([B, np.zeros((1, 1))])
+    W = input_var * (Ba @ Ba.T)
+    W[nx, nx] += bias_var
+    W += 1e-12 * np.eye(nx + 1)
+    P = solve_discrete_are(Aa.T, Ca.T, W, np.array([[noise_var]]))
+    L = (P @ Ca.T) @ np.linalg.inv(Ca @ P @ Ca.T + noise_var)
+    return PreviewController(name or f"preview + Kalman ({horizon})", A, B, C, pg.K1, pg.K2.ravel(),
+                             L.ravel(), DT, -kappa, kappa, int(Np), float(Q), float(R),
+                             int(pg.horizon), state="kalman", airspeed=airspeed,
+                             info=dict(poles=[complex(p) for p in pg.closed_loop_poles]))
+
+
+# ------------------------------------------------------------------ the cached design
+@dataclass(frozen=True)
+class PaperDesign:
+    """What the comparison needs: the identified model and the robust design, with provenance."""
+
+    plant_num: tuple
+    plant_den: tuple
+    w2hat_num: tuple
+    w2hat_den: tuple
+    K_A: tuple
+    K_B: tuple
+    K_C: tuple
+    K_D: float
+    dt: float
+    kappa: float
+    design: dict
+    info: dict
+    gate: str
+    source: str
+
+    def plant(self):
+        import control as ct
+
+        return ct.tf(list(self.plant_num), list(self.plant_den))
+
+    def w2hat(self):
+        import control as ct
+
+        return ct.tf(list(self.w2hat_num), list(self.w2hat_den))
+
+    def discrete(self):
+        import control as ct
+
+        n = len(self.K_B)
+        return ct.ss(np.array(self.K_A, float).reshape(n, n), np.array(self.K_B, float).reshape(n, 1),
+                     np.array(self.K_C, float).reshape(1, n), [[self.K_D]], self.dt)
+
+
+def _tf_lists(sys):
+    return (tuple(float(v) for v in np.ravel(sys.num[0][0])), tuple(float(v) for v in np.ravel(sys.den[0][0])))
+
+
+def design_paper(design=PAPER_DESIGN) -> PaperDesign:
+    """Redo the whole chain: batched identification flight, identification, synthesis, gate."""
+    import control as ct
+
+    from gcs.synth import GateFailure
+
+    rows = sweep_batch()
+    P0, W2hat, _fr, fit = identify(rows)
+    Kd, report, info = synthesise(P0, W2hat, design)
+    if not report.passed:
+        raise GateFailure(report)
+    K = ct.ss(Kd)
+    pn, pd = _tf_lists(P0)
+    wn, wd = _tf_lists(W2hat)
+    info = dict(info, fit_cost=float(fit.cost))
+    return PaperDesign(pn, pd, wn, wd, tuple(float(v) for v in np.ravel(K.A)),
+                       tuple(float(v) for v in np.ravel(K.B)), tuple(float(v) for v in np.ravel(K.C)),
+                       float(np.ravel(K.D)[0]), float(K.dt), design.kappa, asdict(design),
+                       {k: float(v) for k, v in info.items()}, report.summary(),
+                       "batched closed-loop chirp (gcs.verify.design.sweep_batch) -> identify -> synthesise")
+
+
+def write_design(path, pd: PaperDesign) -> None:
+    doc = dict(format=_FORMAT, version=1, **asdict(pd))
+    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def read_design(path=None) -> PaperDesign:
+    """The cached design (default: the packaged ``data/paper_design.json``); strict reading."""
+    from .scenario import strict_fields
+
+    if path is None:
+        text = resources.files("gcs.verify").joinpath("data").joinpath(DESIGN_FILE).read_text()
+        source = f"gcs/verify/data/{DESIGN_FILE}"
+    else:
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise VerifyError(f"{path}: cannot read the design file ({exc.strerror or exc})") from None
+        source = str(path)
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise VerifyError(f"{source}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(doc, dict) or doc.get("format") != _FORMAT:
+        raise VerifyError(f"{source}: not a {_FORMAT} file")
+    body = {k: v for k, v in doc.items() if k not in ("format", "version")}
+    names = [f.name for f in fields(PaperDesign)]
+    strict_fields(source, "", body, names, names)
+    tuples = {k: tuple(v) if isinstance(v, list) else v for k, v in body.items()}
+    return PaperDesign(**tuples)
+
+
+def paper_controllers(redo=False, design_path=None, tuned_tol=1e-3, airspeed=25.0):
+    """The compared designs and the :class:`PaperDesign` behind them.
+
+    Returns ((robust, preview Np 600, preview tuned horizon, preview + Kalman Np 600), design).
+    """
+    pd = design_paper() if redo else read_design(design_path)
+    P0 = pd.plant()
+    robust = robust_controller(pd.discrete(), P0, pd.kappa, pd.info, airspeed=airspeed)
+    preview = preview_design(P0, 600, 50.0, 10.0, kappa=pd.kappa, airspeed=airspeed)
+    tuned = preview_design(P0, 600, 50.0, 10.0, tol=tuned_tol, kappa=pd.kappa, airspeed=airspeed)
+    kalman = preview_design(P0, 600, 50.0, 10.0, state="kalman", kappa=pd.kappa, airspeed=airspeed)
+    return (robust, preview, tuned, kalman), pd
+
+
+def with_design(**changes) -> Design:
+    """:data:`PAPER_DESIGN` with ``changes`` (for experiments and the bench's options)."""
+    return replace(PAPER_DESIGN, **changes)
