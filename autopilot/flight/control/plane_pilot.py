@@ -15,8 +15,9 @@ same reference TECS tracks) plus the SID axis-23 offset, minus the height; its
 output is the pitch demand (rad) for the attitude loop, within
 ``TECS_PITCH_MIN…TECS_PITCH_MAX``; throttle comes from TECS's autothrottle,
 which then holds the airspeed only (the airspeed is held separately, as in the
-paper's architecture). The landing approach (a ``spdweight`` override) and the
-take-off climb always fly TECS. The axis-23 offset is added after the shaping
+paper's architecture). The landing approach (``landing``: TECS's landing time
+constant ``TECS_LAND_TCONST``, and ``TECS_LAND_SPDWGT``) and the take-off climb
+always fly TECS. The axis-23 offset is added after the shaping
 here, so a sweep reaches the loop unfiltered.
 
 On the runway (below ``GROUND_STEER_ALT``) the rudder, which also turns the
@@ -170,8 +171,9 @@ PLANE_NAV_PARAMS = (
                               "current sink rate (0 = height only)"),
         ParamSpec("PITCH_DEG", 0.0, "deg", (-10.0, 15.0), increment=0.5,
                   description="Lowest pitch in the flare"),
-        ParamSpec("SINK", 0.3, "m/s", (0.05, 2.0), increment=0.05,
-                  description="Sink rate the flare settles to at touch-down"),
+        ParamSpec("SINK", 0.5, "m/s", (0.05, 2.0), increment=0.05,
+                  description="Sink rate the flare path ends at, at touch-down (also sets the flare's "
+                              "length: lower is gentler, and longer to float)"),
         ParamSpec("ARSPD", 20.0, "m/s", (5.0, 100.0), increment=0.5,
                   description="Airspeed on the final approach"),
     ),
@@ -374,21 +376,23 @@ class PlanePilot:
 
     def fly(self, nav: NavState, dt: float, bank: float, height: float,
             airspeed: float | None = None, max_climb_rate: float | None = None,
-            spdweight: float | None = None) -> None:
+            spdweight: float | None = None, landing: bool = False) -> None:
         """Bank from guidance, pitch and throttle from TECS for ``height`` (m above the origin).
 
-        ``spdweight`` overrides ``TECS_SPDWEIGHT`` for this step (landing approach). With a
+        ``spdweight`` overrides ``TECS_SPDWEIGHT`` for this step; ``landing`` flies TECS's
+        landing-approach gains (``TECS_LAND_*``), never the ``SSC_*`` slot. Otherwise, with a
         committed ``SSC_*`` controller the pitch comes from it (see the module docstring).
         """
         self._engage(nav)
         speed = airspeed or self.cruise_speed
         result = None
-        if spdweight is None and self.ssc.flies("altitude"):
+        if spdweight is None and not landing and self.ssc.flies("altitude"):
             result = self._ssc_step(nav, dt, height, speed, max_climb_rate)
         if result is None:
             self._leave_ssc(nav)
             energy = self.tecs.update(nav, height + self.height_offset, speed, dt,
-                                      max_climb_rate=max_climb_rate, spdweight=spdweight)
+                                      max_climb_rate=max_climb_rate, spdweight=spdweight,
+                                      landing=landing)
             self._tecs_ticked = True
             pitch = energy.pitch
         else:
@@ -398,10 +402,11 @@ class PlanePilot:
         self._set(self.attitude.update(nav, bank, pitch, dt), energy.throttle)
 
     def fly_track(self, nav: NavState, dt: float, prev_wp, next_wp, height: float,
-                  airspeed: float | None = None, spdweight: float | None = None) -> L1Output:
+                  airspeed: float | None = None, spdweight: float | None = None,
+                  landing: bool = False) -> L1Output:
         out = self.l1.update_waypoint(nav, prev_wp, next_wp, dt)
         self.last_l1 = out
-        self.fly(nav, dt, out.bank, height, airspeed=airspeed, spdweight=spdweight)
+        self.fly(nav, dt, out.bank, height, airspeed=airspeed, spdweight=spdweight, landing=landing)
         return out
 
     def fly_loiter(self, nav: NavState, dt: float, center, radius: float, height: float) -> L1Output:

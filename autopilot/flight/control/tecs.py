@@ -70,6 +70,8 @@ class TecsParams:
     thr_min: float
     spd_min: float
     spd_max: float
+    land_tconst: float
+    land_pmax: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +144,12 @@ TECS_PARAMS = param_group(
               description="Minimum airspeed demand (and the underspeed reference)"),
     ParamSpec("SPD_MAX", 32.0, "m/s", (3.0, 100.0), increment=0.5,
               description="Maximum airspeed demand"),
+    ParamSpec("LAND_TCONST", 2.0, "s", (1.0, 5.0), increment=0.2, user="Advanced",
+              description="Land controller time constant: the TECS time constant while landing; "
+                          "smaller than TECS_TIME_CONST, so the glide slope is held tighter in gusts"),
+    ParamSpec("LAND_PMAX", 15.0, "deg", (-5.0, 40.0), increment=1.0, user="Advanced",
+              description="Maximum pitch during the final stage of landing (the flare), to keep the "
+                          "tail off the runway and a stall margin (0 = PTCH_LIM_MAX_DEG)"),
 )
 
 
@@ -197,6 +205,7 @@ class Tecs:
         gain_inv = max(tas, _MIN_TAS) * p.time_const * GRAVITY
         # Integrators chosen so that zero error reproduces the current pitch and throttle.
         self._integ_seb = nav.pitch * gain_inv
+        self._tconst = p.time_const  # the time constant the pitch integrator is scaled for
         thr = self._preload_throttle
         self._integ_thr = 0.0 if thr is None else thr - p.thr_cruise
         self._throttle = p.thr_cruise if thr is None else thr
@@ -245,7 +254,8 @@ class Tecs:
         self._hgt_ref += self._hgt_rate_ref * dt
 
     def update(self, nav: NavState, hgt_dem: float, airspeed_dem: float, dt: float,
-               max_climb_rate: float | None = None, spdweight: float | None = None) -> TecsOutput:
+               max_climb_rate: float | None = None, spdweight: float | None = None,
+               landing: bool = False) -> TecsOutput:
         """One step: pitch and throttle demands.
 
         Parameters
@@ -262,9 +272,12 @@ class Tecs:
         spdweight : float, optional
             ``TECS_SPDWEIGHT`` for this call (a landing approach flies height
             with pitch: ArduPlane's ``TECS_LAND_SPDWGT``).
+        landing : bool
+            On a landing approach (ArduPlane's ``is_doing_auto_land``): the loops run
+            with the time constant ``TECS_LAND_TCONST``.
         """
         return self._step(nav, hgt_dem, airspeed_dem, dt, max_climb_rate, follow_height=False,
-                          spdweight=spdweight)
+                          spdweight=spdweight, landing=landing)
 
     def update_autothrottle(self, nav: NavState, airspeed_dem: float, dt: float) -> TecsOutput:
         """Throttle holding ``airspeed_dem`` while something else flies the pitch.
@@ -278,10 +291,16 @@ class Tecs:
 
     def _step(self, nav: NavState, hgt_dem: float, airspeed_dem: float, dt: float,
               max_climb_rate: float | None, follow_height: bool,
-              spdweight: float | None = None) -> TecsOutput:
+              spdweight: float | None = None, landing: bool = False) -> TecsOutput:
         if not self._initialised:
             self._initialise(nav)
         p = self._p.value
+        tconst = p.land_tconst if landing else p.time_const
+        if tconst != self._tconst:
+            # The pitch integrator is held in energy units over V·τ·g: rescale it so a
+            # change of time constant (starting the approach) does not step the pitch.
+            self._integ_seb *= tconst / self._tconst
+            self._tconst = tconst
         h = -nav.position_ned[2]
         climb = -nav.velocity_ned[2]
         dt = max(dt, 0.0)
@@ -319,7 +338,7 @@ class Tecs:
         cos_bank = max(math.cos(nav.roll), 0.1)
         ste_rate_dem += p.rll2thr * (1.0 / cos_bank - 1.0)
         ste_rate_err = ste_rate_dem - (spe_rate + ske_rate)
-        k_thr = 1.0 / (p.time_const * span)
+        k_thr = 1.0 / (tconst * span)
         # Feed-forward about cruise throttle, piecewise: full throttle gives
         # TECS_CLMB_MAX, minimum throttle TECS_SINK_MIN (thrust is not linear
         # in throttle, so one slope through both would over-drive one side).
@@ -352,8 +371,8 @@ class Tecs:
         seb_rate_dem = spe_rate_dem * spe_w - ske_rate_dem * ske_w
         seb_err = seb_dem - (spe_est * spe_w - ske_est * ske_w)
         seb_rate_err = seb_rate_dem - (spe_rate * spe_w - ske_rate * ske_w)
-        gain_inv = self._tas * p.time_const * GRAVITY
-        temp = seb_err + seb_rate_err * p.ptch_damp + seb_rate_dem * p.time_const
+        gain_inv = self._tas * tconst * GRAVITY
+        temp = seb_err + seb_rate_err * p.ptch_damp + seb_rate_dem * tconst
         pmax, pmin = math.radians(p.pitch_max), math.radians(p.pitch_min)
         if dt > 0.0 and p.integ_gain > 0.0:
             candidate = self._integ_seb + seb_err * p.integ_gain * dt

@@ -3,6 +3,8 @@
 The flight code and the simulator are flown together in lockstep from the
 plane at rest on its gear. Ground contact, lift-off and touch-down are judged
 from the true state (the gear points of the physics), not from the estimate.
+The flare path's geometry and TECS's landing time constant are checked as pure
+functions at the end.
 """
 
 import math
@@ -10,7 +12,12 @@ import math
 import numpy as np
 import pytest
 
+from autopilot.flight.control.tecs import TECS_PARAMS, Tecs
+from autopilot.flight.estimator.base import Health, NavState
+from autopilot.flight.modes.plane.behaviours import flare_path, natural_flare_distance
+from autopilot.flight.vecmath import dcm_from_quat
 from autopilot.interface import MissionItem, Outcome
+from autopilot.params import ParamStore
 from autopilot.runner import Runner, RunnerConfig
 from sim.fixedwing import FixedWingParams
 from sim.rigid_body import PD, QW, QZ
@@ -133,12 +140,7 @@ def test_climbs_to_the_takeoff_altitude_then_flies_every_waypoint(mission_flight
     assert all(d < 60.0 for d in closest.values())
 
 
-def test_lands_near_the_land_point_gently_and_disarms(mission_flight, request):
-    if mission_flight["wind"] != "calm":
-        # Open: in 4 m/s crosswind with light turbulence TECS flies the glide slope 2-5 m
-        # high, the flare starts late, and a gust can put the wheels down hard.
-        request.applymarker(pytest.mark.xfail(reason="crosswind landing floats long / lands hard",
-                                              strict=False))
+def test_lands_near_the_land_point_gently_and_disarms(mission_flight):
     runner, log = mission_flight["runner"], mission_flight["log"]
     fc = runner.flight
     _, liftoff = ground_roll(log)
@@ -219,3 +221,66 @@ def test_gcs_land_jumps_to_do_land_start_and_approaches_from_here():
     assert result.ok, result.reason
     assert fc.mode.name == "AUTO"
     assert fc.executor.current == 4  # the approach waypoint after DO_LAND_START
+
+
+# -- the landing's pure parts ----------------------------------------------------
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("distance", [30.0, 83.0, 110.0])
+def test_flare_path_meets_the_ground_at_the_aim_at_the_landing_sink(distance):
+    speed, sink = 20.0, 0.5
+    path = flare_path(3.0, distance, speed, sink)
+    xs = np.linspace(0.0, distance, 200)
+    heights = [path.height(x) for x in xs]
+    sinks = [path.gradient(x) * speed for x in xs]
+    assert heights[0] == pytest.approx(3.0)
+    assert heights[-1] == pytest.approx(0.0, abs=1e-9)
+    assert sinks[-1] == pytest.approx(sink)
+    # a round-out: always descending, ever more gently (steeper the shorter the distance)
+    assert np.all(np.diff(heights) < 0.0) and np.all(np.diff(sinks) <= 1e-12)
+    assert sinks[0] > (3.0 / distance) * speed
+
+
+@pytest.mark.timeout(10)
+def test_natural_flare_distance_enters_at_the_approach_sink():
+    distance = natural_flare_distance(3.0, 20.0, 1.0, 0.5)
+    assert distance == pytest.approx(3.0 * 20.0 * math.log(2.0) / 0.5)
+    path = flare_path(3.0, distance, 20.0, 0.5)
+    assert path.gradient(0.0) * 20.0 == pytest.approx(1.0)
+
+
+@pytest.mark.timeout(10)
+def test_flare_path_too_far_for_a_round_out_is_the_straight_landing_sink():
+    path = flare_path(3.0, 500.0, 20.0, 0.5)  # LAND_SINK all the way is down after 120 m
+    assert path.gradient(0.0) * 20.0 == pytest.approx(0.5)
+    assert path.height(120.0) == pytest.approx(0.0)
+
+
+def _level_flight(pitch: float = 0.05, speed: float = 20.0, height: float = 30.0) -> NavState:
+    q = (math.cos(pitch / 2.0), 0.0, math.sin(pitch / 2.0), 0.0)
+    return NavState(time=0.0, position_ned=(0.0, 0.0, -height), velocity_ned=(speed, 0.0, 0.0),
+                    quaternion=q, roll=0.0, pitch=pitch, yaw=0.0, rates=(0.0, 0.0, 0.0),
+                    accel_ned=(0.0, 0.0, 0.0), dcm=dcm_from_quat(q), airspeed=speed, origin=None,
+                    health=Health(True, True))
+
+
+@pytest.mark.timeout(10)
+def test_tecs_landing_time_constant_engages_without_a_step_and_tightens_the_height_loop():
+    store = ParamStore([TECS_PARAMS])
+    assert store.get("TECS_LAND_TCONST") < store.get("TECS_TIME_CONST")
+    nav = _level_flight()
+    tecs = Tecs(store)
+    tecs.reset(nav, throttle=0.5)
+    cruise = tecs.update(nav, 30.0, 20.0, 0.01, spdweight=0.0)
+    landing = tecs.update(nav, 30.0, 20.0, 0.01, spdweight=0.0, landing=True)
+    assert landing.pitch == pytest.approx(cruise.pitch, abs=1e-4)  # bumpless hand-over
+    # A metre high: the landing loop asks for more nose-down than the cruise one.
+    low = _level_flight(height=31.0)
+    pitches = {}
+    for flag in (False, True):
+        t = Tecs(store)
+        t.reset(low, throttle=0.5)
+        for _ in range(30):
+            out = t.update(low, 30.0, 20.0, 0.01, spdweight=0.0, landing=flag)
+        pitches[flag] = out.pitch
+    assert pitches[True] < pitches[False] < 0.05
