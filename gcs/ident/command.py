@@ -27,6 +27,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("log", help="log file")
     p.add_argument("--input", required=True, help="input signal name(s), comma separated (e.g. RCOU.C1)")
     p.add_argument("--output", required=True, help="output signal name(s), comma separated (e.g. RATE.R)")
+    p.add_argument("--instrument", help="closed loop: reference signal(s), one per input, comma separated "
+                                        "(e.g. SIDD.Targ, the injected excitation), for the joint input-output "
+                                        "estimate instead of the direct one")
     p.add_argument("--segment", help="time range(s) T0:T1[,T2:T3...] (s) instead of the detected excitation")
     p.add_argument("--band", help="frequency band F0:F1 (Hz)")
     p.add_argument("--method", choices=METHODS, default="freq")
@@ -97,7 +100,8 @@ def _request(args) -> IdentRequest:
                         band=band, method=args.method, orders=orders, delay=not args.no_delay,
                         rate_hz=args.rate, cutoff_hz=args.cutoff, actuator=actuator, windows=windows,
                         uncertainty=not args.no_uncertainty, nominal_orders=nominal_orders,
-                        weight_order=args.weight_order)
+                        weight_order=args.weight_order,
+                        instrument=tuple(s.strip() for s in args.instrument.split(",")) if args.instrument else None)
 
 
 def run(args) -> int:

@@ -15,10 +15,30 @@ response ``G_iy·r / G_ii·r`` and its partial coherence ``|G_iy·r|² / (G_ii·
 
     ε_r ≈ √(1 − γ²) / (|γ| √(2 n_d))
 
-with ``n_d`` the number of averaged segments (less the number of conditioned-out inputs).
+with ``n_d`` the number of independent averages (less the number of conditioned-out
+inputs). Overlapped Hann segments are not independent: ``n_d`` is Welch's equivalent
+number (`effective_averages`; 80 % overlap counts about 0.44 per segment), so the error
+is not understated by the overlap.
 
-The composite merges the window lengths frequency by frequency: only windows that hold at
-least two periods (``ω ≥ 4π/T_win``) take part, each weighted by ``1/ε_r²``; the composite
+Closed loop, joint input–output (instrumental) estimate: with feedback the measured
+input carries the loop's response to the noise and disturbances, and ``G_xx⁻¹ G_xy`` is
+biased towards the inverse of the controller wherever they dominate. Given reference
+signals ``r`` (one per input; the injected excitation, ``SIDD.Targ``), which the noise
+does not reach, ``G_rx H = G_ry`` is solved instead: both the input and the output are
+responses to the reference, and their ratio is the plant whatever the loop does.
+With the residual ``v = y − Hᵀx`` (spectrum ``G_vv``) the estimate's covariance is
+``G_rx⁻¹ G_rr G_rx⁻ᴴ G_vv / n_d``, so ε_r = √(var/2)/|H|, and the coherence reported is
+the equivalent one, ``γ² = 1/(1 + 2 n_d ε_r²)`` (the ordinary coherence when ``r = x``):
+it is low where the reference reaches the input weakly or the noise is strong.
+
+The composite merges the window lengths frequency by frequency: only windows whose Hann
+main lobe (half-width ``4π/T_win``, two bins) lies inside the excited band take part —
+by default the band is everything above 0, so a window must hold at least two periods
+(``ω ≥ 4π/T_win``); given the excitation's band (a chirp's start and stop frequencies),
+also ``ω − ω_start ≥ 4π/T_win`` and ``ω_stop − ω ≥ 4π/T_win``, because next to an edge of
+the input spectrum the lobe averages the response over one side only (a bias of 5–10 %
+at a chirp's own start frequency, on noise-free data, whatever the window). Each window
+is weighted by ``1/ε_r²``; the composite
 coherence is the weighted mean and its random error the smallest of the windows' (the
 windows reuse the same data, so their errors are not independent and cannot be pooled).
 """
@@ -36,6 +56,7 @@ __all__ = [
     "FrequencyResponse",
     "SpectralOptions",
     "random_error",
+    "effective_averages",
     "default_windows",
     "log_frequency_grid",
     "spectral_matrices",
@@ -65,7 +86,8 @@ class FrequencyResponse:
     input_name, output_name : str
     input_unit, output_unit : str
     kind : str
-        ``"siso"``, ``"conditioned"`` (multi-input) or ``"composite"``/``"composite-conditioned"``.
+        ``"siso"``, ``"conditioned"`` (multi-input) or ``"composite"``/``"composite-conditioned"``/
+        ``"composite-instrumental"`` (joint input–output, referred to the excitation).
     windows : tuple of float
         Window lengths (s) the estimate is made of.
     """
@@ -124,12 +146,16 @@ class SpectralOptions:
         Points of the log-spaced analysis grid.
     band : tuple of float or None
         Analysis band (rad/s); None spans what the windows and the sample rate allow.
+    excited : tuple of float or None
+        Band the input was excited in (rad/s, e.g. a chirp's SIDS band): each window
+        estimates only the frequencies its main lobe keeps inside it (module docstring).
     """
 
     windows: tuple | None = None
     overlap: float = 0.8
     n_freq: int = 120
     band: tuple | None = None
+    excited: tuple | None = None
 
 
 def random_error(coherence, averages) -> np.ndarray:
@@ -151,6 +177,51 @@ def random_error(coherence, averages) -> np.ndarray:
     nd = np.maximum(np.asarray(averages, dtype=float), 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(g2 > 0, np.sqrt(1.0 - g2) / (np.sqrt(g2) * np.sqrt(2.0 * nd)), np.inf)
+
+
+def effective_averages(record_samples, window_samples: int, step: int) -> float:
+    """Welch's equivalent number of independent averages of overlapped Hann segments.
+
+    For K segments of m samples every ``step`` samples, the variance of the averaged
+    spectrum is that of ``K / (1 + 2 Σ_l (1 − l/K) ρ_l²)`` independent ones, with
+    ``ρ_l = Σ w_n w_(n+l·step) / Σ w_n²`` the window's overlap correlation (Welch 1967).
+
+    Parameters
+    ----------
+    record_samples : sequence of int
+        Length of each record (records shorter than a window give nothing).
+    window_samples, step : int
+
+    Returns
+    -------
+    float
+        The equivalent number, summed over the records.
+    """
+    m = int(window_samples)
+    w = np.hanning(m)
+    e = float(w @ w)
+    total = 0.0
+    for n in record_samples:
+        starts = _segment_starts(int(n), m, int(step))
+        k = starts.size
+        if k == 0:
+            continue
+        lags = np.arange(1, k)
+        shifts = starts[lags] - starts[0]  # evenly spread: the l-th neighbour is this far away
+        rho = np.array([w[:m - d] @ w[d:] / e if d < m else 0.0 for d in shifts[shifts < m]])
+        rho = np.concatenate([rho, np.zeros(lags.size - rho.size)])
+        total += k / (1.0 + 2.0 * np.sum((1.0 - lags / k) * rho ** 2))
+    return float(total)
+
+
+def _segment_starts(n: int, m: int, step: int) -> np.ndarray:
+    """First samples of the segments of a record: from its first sample to its last, spread
+    evenly at no more than ``step`` apart (a plain stride can leave up to a step unused at
+    the end, where a sweep passes its top frequencies)."""
+    if n < m:
+        return np.zeros(0, int)
+    k = -(-(n - m) // step) + 1
+    return np.round(np.linspace(0, n - m, k)).astype(int)
 
 
 def log_frequency_grid(lo: float, hi: float, n: int = 120) -> np.ndarray:
@@ -255,7 +326,7 @@ def spectral_matrices(inputs, outputs, dt: float, omega, window: float, overlap:
         if x.shape[0] < m:
             continue
         both = np.concatenate([x, y], axis=1)
-        seg = sliding_window_view(both, m, axis=0)[::step]  # (n_seg, channels, m)
+        seg = sliding_window_view(both, m, axis=0)[_segment_starts(x.shape[0], m, step)]  # (n_seg, channels, m)
         seg = seg - seg.mean(axis=2, keepdims=True)
         f = seg @ kernel  # (n_seg, channels, n_w)
         fx, fy = f[:, :n_in, :], f[:, n_in:, :]
@@ -268,7 +339,7 @@ def spectral_matrices(inputs, outputs, dt: float, omega, window: float, overlap:
     return gxx * scale / count, gxy * scale / count, gyy * scale / count, count
 
 
-def _responses_one_window(gxx, gxy, gyy, count):
+def _responses_one_window(gxx, gxy, gyy, n_avg):
     """Response, (partial) coherence and random error for every input/output pair."""
     n_w, n_in, n_out = gxy.shape
     h = np.full((n_w, n_in, n_out), np.nan + 0j)
@@ -300,12 +371,53 @@ def _responses_one_window(gxx, gxy, gyy, count):
         ok = gii > 1e-12 * np.max(np.abs(gii), initial=0.0)
         h[ok, i, :] = hi[ok]
         coh[ok, i, :] = np.clip(np.nan_to_num(ci[ok]), 0.0, 1.0)
-    eps = random_error(coh, max(count - (n_in - 1), 1))
+    eps = random_error(coh, max(n_avg - (n_in - 1), 1.0))
+    return h, coh, eps
+
+
+def _responses_instrumental(g, n_ref, n_in, gxy_full, gyy, n_avg):
+    """Joint input–output response ``G_rx⁻¹ G_ry``, equivalent coherence and random error.
+
+    ``g`` is the auto-spectral matrix of the stacked channels ``[r, x]`` and ``gxy_full``
+    their cross-spectra with the outputs (``G[a, b] = E[a* b]``).
+    """
+    n_w = g.shape[0]
+    n_out = gyy.shape[1]
+    grr = g[:, :n_ref, :n_ref]
+    grx = g[:, :n_ref, n_ref:]
+    gxx = g[:, n_ref:, n_ref:]
+    gry = gxy_full[:, :n_ref, :]
+    gxy = gxy_full[:, n_ref:, :]
+    h = np.full((n_w, n_in, n_out), np.nan + 0j)
+    coh = np.zeros((n_w, n_in, n_out))
+    eps = np.full((n_w, n_in, n_out), np.inf)
+    rr = np.einsum("waa->wa", grr).real
+    ok = np.all(rr > 1e-12 * np.max(rr, axis=0, initial=0.0), axis=1)
+    with np.errstate(all="ignore"):
+        cond = np.linalg.cond(grx)
+    ok &= np.isfinite(cond) & (cond < 1e12)  # the reference must reach every input
+    if not ok.any():
+        return h, coh, eps
+    hh = np.linalg.solve(grx[ok], gry[ok])                       # (w, n_in, n_out)
+    inv = np.linalg.inv(grx[ok])
+    shape = np.einsum("wia,wab,wjb->wij", inv, grr[ok], inv.conj()).real  # G_rx⁻¹ G_rr G_rx⁻ᴴ
+    # residual spectrum of v = y − Hᵀx for every output
+    cross = np.einsum("wij,wij->wj", hh, gxy[ok].conj()).real
+    quad = np.einsum("wij,wik,wkj->wj", hh.conj(), gxx[ok], hh).real
+    gvv = np.maximum(gyy[ok] - 2.0 * cross + quad, 0.0)
+    nd = max(n_avg - (n_in - 1), 1.0)
+    var = np.einsum("wi,wj->wij", np.einsum("wii->wi", shape), gvv) / nd
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = np.sqrt(0.5 * var) / np.abs(hh)
+    e = np.where(np.isfinite(e), e, np.inf)
+    h[ok], eps[ok] = hh, e
+    coh[ok] = np.where(np.isfinite(e), 1.0 / (1.0 + 2.0 * nd * e ** 2), 0.0)
     return h, coh, eps
 
 
 def frequency_responses(inputs, outputs, dt: float, *, input_names=None, output_names=None,
-                        input_units=None, output_units=None, options: SpectralOptions | None = None):
+                        input_units=None, output_units=None, options: SpectralOptions | None = None,
+                        instruments=None):
     """Composite (and, with several inputs, conditioned) frequency responses.
 
     Parameters
@@ -319,6 +431,10 @@ def frequency_responses(inputs, outputs, dt: float, *, input_names=None, output_
     input_names, output_names : sequence of str, optional
     input_units, output_units : sequence of str, optional
     options : SpectralOptions, optional
+    instruments : array (n, n_in) or list of them, optional
+        Reference signals matching ``inputs`` record by record, one per input (closed
+        loop: the injected excitation): the joint input–output estimate of the module
+        docstring instead of the direct one.
 
     Returns
     -------
@@ -345,6 +461,15 @@ def frequency_responses(inputs, outputs, dt: float, *, input_names=None, output_
     for i, name in enumerate(input_names):
         if max(float(np.std(x[:, i])) for x in xs) <= 1e-12:
             raise NoExcitationError(f"input {name!r} is constant over the selected data: no excitation")
+    rs = None
+    if instruments is not None:
+        rs = _as_records(instruments, n_in, "instruments")
+        if len(rs) != len(xs) or any(r.shape[0] != x.shape[0] for r, x in zip(rs, xs)):
+            raise ValueError("instruments must match the input records one for one, sample for sample")
+        for i in range(n_in):
+            if max(float(np.std(r[:, i])) for r in rs) <= 1e-12:
+                raise NoExcitationError(f"the reference of input {input_names[i]!r} is constant over the "
+                                        "selected data: no excitation")
     lengths = [x.shape[0] * dt for x in xs]
     longest = max(lengths)
     windows = options.windows or default_windows(longest, dt, options.band)
@@ -363,18 +488,28 @@ def frequency_responses(inputs, outputs, dt: float, *, input_names=None, output_
     omega = log_frequency_grid(lo, hi, options.n_freq)
     n_w = omega.size
     per_h, per_c, per_e, per_n = [], [], [], []
+    exc_lo, exc_hi = options.excited if options.excited is not None else (0.0, np.inf)
+    stacked = xs if rs is None else [np.concatenate([r, x], axis=1) for r, x in zip(rs, xs)]
     for win in windows:
-        valid = omega >= _MIN_CYCLES * 2 * np.pi / win - 1e-12
+        lobe = _MIN_CYCLES * 2 * np.pi / win  # Hann main-lobe half-width, rad/s
+        valid = (omega >= exc_lo + lobe - 1e-12) & (omega <= exc_hi - lobe + 1e-12)
+        if not valid.any():
+            continue
         h = np.full((n_w, n_in, n_out), np.nan + 0j)
         c = np.zeros((n_w, n_in, n_out))
         e = np.full((n_w, n_in, n_out), np.inf)
         try:
-            gxx, gxy, gyy, count = spectral_matrices(xs, ys, dt, omega[valid], win, options.overlap)
+            gxx, gxy, gyy, count = spectral_matrices(stacked, ys, dt, omega[valid], win, options.overlap)
         except RecordTooShortError:
             continue
         if count < _MIN_AVERAGES:
             continue
-        hv, cv, ev = _responses_one_window(gxx, gxy, gyy, count)
+        m = int(round(win / dt))
+        n_avg = effective_averages([x.shape[0] for x in xs], m, max(1, int(round(m * (1.0 - options.overlap)))))
+        if rs is None:
+            hv, cv, ev = _responses_one_window(gxx, gxy, gyy, n_avg)
+        else:
+            hv, cv, ev = _responses_instrumental(gxx, n_in, n_in, gxy, gyy, n_avg)
         h[valid], c[valid], e[valid] = hv, cv, ev
         per_h.append(h), per_c.append(c), per_e.append(e), per_n.append(count)
     if not per_h:
@@ -390,7 +525,7 @@ def frequency_responses(inputs, outputs, dt: float, *, input_names=None, output_
     best = np.argmin(np.where(np.isfinite(es), es, np.inf), axis=0)
     e_c = np.take_along_axis(es, best[None], axis=0)[0]
     n_c = counts[best]
-    kind = "composite-conditioned" if n_in > 1 else "composite"
+    kind = "composite-instrumental" if rs is not None else "composite-conditioned" if n_in > 1 else "composite"
     out = {}
     for i in range(n_in):
         for j in range(n_out):

@@ -10,13 +10,27 @@ Methods:
 * ``greybox``: the helicopter attitude/flapping model; needs the lateral and longitudinal
   inputs and the roll and pitch rates, in that order.
 
+Closed loop: with ``instrument`` (one reference signal per input, e.g. the injected
+excitation ``SIDD.Targ``) the frequency responses are the joint input–output ones
+(:mod:`gcs.ident.frequency`): input and output are both referred to the excitation, which
+the turbulence and the sensor noise the loop feeds back do not reach, so the estimate is
+not pulled towards the inverse of the controller; and where the loop damps a lightly
+damped open-loop mode (a phugoid), the two closed-loop responses are smooth and leak
+little. A segment's SIDS band is the excited band of its spectra (windows keep their
+main lobe inside it).
+
 Model family and uncertainty (``freq`` with one input and one output, ``bj`` likewise,
 and two or more segments, e.g. one chirp per band as the seed paper): every segment
-gives its own model (fitted in that segment's band: its SIDS band or, without one, the
-request's band), the nominal P0 is fitted to the average of the members (each inside
-its band, no delay: the delay is folded into the weight) and W2hat bounds
-``|P_i/P0 − 1|`` plus twice each member's 1σ random error ε_r
-(:mod:`gcs.ident.uncertainty`). The result goes into the model file's ``uncertainty``
+gives its own model, fitted where its measured response is coherent inside its band
+(its SIDS band or, without one, the request's band) — that range is the member's band,
+and a member whose data are not coherent there on the whole (mean γ² < 0.6) is refused
+by name; the family's grid is the request's band, which the members must cover, or
+without one what they cover;
+the nominal P0 is fitted to the average of the members (each inside its band, no
+delay: the delay is folded into the weight) and W2hat bounds both ``|P_i/P0 − 1|`` and
+the measured relative error with its error bar (the members' measured responses,
+combined by inverse variance, ``|Ĥ/P0 − 1| + 2·√2 ε |Ĥ/P0|``;
+:mod:`gcs.ident.uncertainty`). The result goes into the model file's ``uncertainty``
 entry, which ``gcs synth`` reads.
 
 Spectral windows: ``windows=None`` is CIFER's default set (`default_windows`);
@@ -47,6 +61,7 @@ __all__ = ["IdentRequest", "IdentResult", "identify", "band_windows", "METHODS"]
 
 METHODS = ("freq", "bj", "greybox")
 _MIN_MEAN_COHERENCE = 0.6
+_N_SIGMA = 2.0  # error bar of the measured bound in W2hat (standard deviations of the complex error)
 
 
 @dataclass(frozen=True)
@@ -84,6 +99,9 @@ class IdentRequest:
         (1, 2) (bj).
     weight_order : int
         Pole/zero pairs of W2hat.
+    instrument : tuple of str or None
+        Reference signal per input (closed loop: the injected excitation, e.g.
+        ``SIDD.Targ``) for the joint input–output estimate; None for the direct one.
     """
 
     inputs: tuple
@@ -100,6 +118,7 @@ class IdentRequest:
     uncertainty: bool = True
     nominal_orders: tuple | None = None
     weight_order: int = 2
+    instrument: tuple | None = None
 
 
 @dataclass
@@ -123,7 +142,11 @@ class IdentResult:
 
 
 def _records(table, request, segments):
-    names = list(request.inputs) + list(request.outputs)
+    """Per segment: inputs, outputs and (with ``instrument``) references, preprocessed alike."""
+    refs = list(request.instrument or ())
+    if refs and len(refs) != len(request.inputs):
+        raise IdentError(f"{len(refs)} instrument signal(s) for {len(request.inputs)} input(s); give one per input")
+    names = list(request.inputs) + list(request.outputs) + refs
     for n in names:
         table[n]  # raises MissingFieldError naming it
     recs, dt = [], None
@@ -137,11 +160,13 @@ def _records(table, request, segments):
             raise IdentError("segments have different sample rates; resample the log to one rate")
         dt = dt_i
         recs.append(x)
-    n_in = len(request.inputs)
-    for i, name in enumerate(request.inputs):
+    n_in, n_out = len(request.inputs), len(request.outputs)
+    for i, name in list(enumerate(request.inputs)) + [(n_in + n_out + k, n) for k, n in enumerate(refs)]:
         if max(float(np.std(x[:, i])) for x in recs) <= 1e-9 * max(1.0, max(float(np.abs(x[:, i]).max()) for x in recs)):
-            raise NoExcitationError(f"input {name!r} does not move in the selected data: no excitation")
-    return [x[:, :n_in] for x in recs], [x[:, n_in:] for x in recs], dt
+            raise NoExcitationError(f"{'input' if i < n_in else 'instrument'} {name!r} does not move in the "
+                                    "selected data: no excitation")
+    r = [x[:, n_in + n_out:] for x in recs] if refs else None
+    return [x[:, :n_in] for x in recs], [x[:, n_in:n_in + n_out] for x in recs], r, dt
 
 
 def band_windows(record_length: float, band, n: int = 5) -> tuple:
@@ -160,7 +185,7 @@ def band_windows(record_length: float, band, n: int = 5) -> tuple:
     return tuple(float(v) for v in np.geomspace(t_max, min(t_min, t_max), n))
 
 
-def _spectral_options(request, band, u, dt):
+def _spectral_options(request, band, u, dt, excited=None):
     windows = request.windows
     if isinstance(windows, str):
         if windows != "band":
@@ -168,7 +193,7 @@ def _spectral_options(request, band, u, dt):
         if band is None:
             raise IdentError("the 'band' window rule needs a band (from SIDS or --band)")
         windows = band_windows(max(len(x) for x in u) * dt, band)
-    return SpectralOptions(band=band, windows=tuple(windows) if windows else None)
+    return SpectralOptions(band=band, windows=tuple(windows) if windows else None, excited=excited)
 
 
 def _interp_log(omega_from, values, omega_to):
@@ -176,6 +201,16 @@ def _interp_log(omega_from, values, omega_to):
     if not ok.any():
         return np.full(np.shape(omega_to), np.inf)
     return np.interp(np.log(omega_to), np.log(omega_from[ok]), values[ok], left=np.inf, right=np.inf)
+
+
+def _interp_log_complex(omega_from, values, omega_to):
+    """Real and imaginary parts interpolated in log ω; NaN outside the finite points."""
+    ok = np.isfinite(values)
+    if not ok.any():
+        return np.full(np.shape(omega_to), np.nan + 0j)
+    x, xo = np.log(omega_to), np.log(omega_from[ok])
+    return (np.interp(x, xo, values[ok].real, left=np.nan, right=np.nan)
+            + 1j * np.interp(x, xo, values[ok].imag, left=np.nan, right=np.nan))
 
 
 def _tf_entry(num, den, delay=0.0, dt=None) -> dict:
@@ -188,13 +223,23 @@ def _family(table, request, segments, band, result, units_in, units_out):
     iname, oname = request.inputs[0], request.outputs[0]
     members, bands, errors, entries = [], [], [], []
     for seg in segments:
-        u, y, dt = _records(table, request, [seg])
+        u, y, r, dt = _records(table, request, [seg])
         seg_band = seg.band or band
         if seg_band is None:
             raise IdentError("a model family needs each segment's band (SIDS) or --band")
-        opts = _spectral_options(request, seg_band, u, dt)
+        opts = _spectral_options(request, seg_band, u, dt, excited=seg.band)
         fr = frequency_responses(u, y, dt, input_names=request.inputs, output_names=request.outputs,
-                                 input_units=units_in, output_units=units_out, options=opts)[(iname, oname)]
+                                 input_units=units_in, output_units=units_out, options=opts,
+                                 instruments=r)[(iname, oname)]
+        inside = fr.good() & (fr.omega >= seg_band[0] * (1 - 1e-9)) & (fr.omega <= seg_band[1] * (1 + 1e-9))
+        own = (float(fr.omega[inside][0]), float(fr.omega[inside][-1])) if inside.any() else seg_band
+        # a member is a model only where its data are coherent on the whole, not at a few
+        # scattered frequencies
+        if np.count_nonzero(inside) < 5 or fr.mean_coherence(own) < _MIN_MEAN_COHERENCE:
+            raise LowCoherenceError(f"segment {seg.t0:.2f}-{seg.t1:.2f} s: {oname}/{iname} is coherent (γ² ≥ 0.6) "
+                                    f"at {np.count_nonzero(inside)} frequencies of its band, mean γ² "
+                                    f"{fr.mean_coherence(own):.2f} there; excite harder or longer")
+        seg_band = own
         if request.method == "freq":
             num, den = request.orders or (0, 2)
             m = fit_transfer_function(fr, num, den, delay=request.delay, band=seg_band)
@@ -208,19 +253,26 @@ def _family(table, request, segments, band, result, units_in, units_out):
         members.append(m)
         bands.append(tuple(seg_band))
         errors.append(fr)
-    lo = band[0] if band else min(b[0] for b in bands)
-    hi = band[1] if band else max(b[1] for b in bands)
+    # the user's band must be covered; without one, what the members cover (a SIDS band's
+    # own edges are not estimated: windows keep their main lobe inside it)
+    lo = request.band[0] if request.band else min(b[0] for b in bands)
+    hi = request.band[1] if request.band else max(b[1] for b in bands)
     omega = np.geomspace(lo, hi, 60)
-    eps = np.array([_interp_log(fr.omega, np.where(fr.coherence > 0, fr.random_error, np.nan), omega)
-                    for fr in errors])
+    measured = np.array([_interp_log_complex(fr.omega, np.where(fr.good(), fr.response, np.nan), omega)
+                         for fr in errors])
+    eps = np.array([_interp_log(fr.omega, np.where(fr.good(), fr.random_error, np.nan), omega) for fr in errors])
     if request.nominal_orders:
         n_num, n_den = request.nominal_orders
     elif request.method == "freq":
         n_num, n_den = request.orders or (0, 2)
     else:
         n_num, n_den = 1, 2
-    unc = uncertainty_from_family(members, omega, num_order=n_num, den_order=n_den, bands=bands,
-                                  member_errors=eps, weight_order=request.weight_order)
+    try:
+        unc = uncertainty_from_family(members, omega, num_order=n_num, den_order=n_den, bands=bands,
+                                      measured=measured, measured_errors=eps, weight_order=request.weight_order,
+                                      n_sigma=_N_SIGMA)
+    except ValueError as exc:  # a frequency no member covers
+        raise IdentError(f"model family: {exc}") from None
     result.members = members
     result.uncertainty = unc
     return {"nominal": _tf_entry(np.ravel(unc.nominal.num[0][0]), np.ravel(unc.nominal.den[0][0]), unc.nominal_delay),
@@ -228,7 +280,8 @@ def _family(table, request, segments, band, result, units_in, units_out):
             "input": iname, "output": oname, "nominal_method": unc.nominal_method,
             "omega": unc.omega, "envelope": unc.envelope, "weight_magnitude": unc.weight_magnitude,
             "margin": unc.margin, "stable": unc.stable, "minimum_phase": unc.minimum_phase,
-            "members": entries, "n_sigma": 2.0}
+            "measured_bound": unc.measured_bound, "members": entries, "n_sigma": _N_SIGMA,
+            "estimate": "joint input-output" if request.instrument else "direct"}
 
 
 def identify(table, request: IdentRequest) -> IdentResult:
@@ -244,7 +297,7 @@ def identify(table, request: IdentRequest) -> IdentResult:
         raise IdentError(f"unknown method {request.method!r}; choose one of {', '.join(METHODS)}")
     segments = find_segments(table, request.inputs[0], user_range=request.segment)
     band = request.band or next((s.band for s in segments if s.band), None)
-    u, y, dt = _records(table, request, segments)
+    u, y, r, dt = _records(table, request, segments)
     # Each segment must hold two windows of two periods of its own band's lowest frequency
     # (segments of a multi-band family have their own SIDS bands); the pooled band needs
     # that of the longest.
@@ -262,9 +315,13 @@ def identify(table, request: IdentRequest) -> IdentResult:
     units_in = tuple(table.unit(n) for n in request.inputs)
     units_out = tuple(table.unit(n) for n in request.outputs)
     if request.method in ("freq", "greybox"):
+        excited = None
+        if all(s.band for s in segments):
+            excited = (min(s.band[0] for s in segments), max(s.band[1] for s in segments))
         result.responses = frequency_responses(u, y, dt, input_names=request.inputs, output_names=request.outputs,
                                                input_units=units_in, output_units=units_out,
-                                               options=_spectral_options(request, band, u, dt))
+                                               options=_spectral_options(request, band, u, dt, excited),
+                                               instruments=r)
         for key, fr in result.responses.items():
             mc = fr.mean_coherence(band)
             if mc < _MIN_MEAN_COHERENCE:

@@ -22,6 +22,8 @@ def summary_text(result) -> str:
     """A short text summary of an `IdentResult` (fits in one screen)."""
     lines = [f"log: {result.source}", f"method: {result.request.method}   sample time: {result.dt:.4g} s",
              "segments: " + ", ".join(f"{s.t0:.2f}-{s.t1:.2f} s ({s.source})" for s in result.segments)]
+    if result.request.instrument:
+        lines.append("estimate: joint input-output, referred to " + ", ".join(result.request.instrument))
     for key, fr in result.responses.items():
         lines.append(f"  {key[1]}/{key[0]}: mean coherence {fr.mean_coherence(result.request.band):.2f}")
     unc = getattr(result, "uncertainty", None)
@@ -96,13 +98,15 @@ def plot_time_validation(path, time, measured, predicted, title=""):
 
 
 def plot_uncertainty(path, unc):
-    """Envelope max |P_i/P0 − 1| and |W2hat| of an `UncertaintyModel`."""
+    """Envelope (members' spread, measured bound) and |W2hat| of an `UncertaintyModel`."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.loglog(unc.omega, unc.envelope, ".", label="max |P_i/P0 − 1|")
+    ax.loglog(unc.omega, unc.envelope, ".", label="envelope")
+    if unc.measured_bound is not None:
+        ax.loglog(unc.omega, unc.measured_bound, "+", label="|Ĥ/P0 − 1| + 2√2 ε|Ĥ/P0|")
     ax.loglog(unc.omega, unc.weight_magnitude, "-", label="|W2hat|")
     ax.set_xlabel("frequency (rad/s)")
     ax.grid(True, which="both", alpha=0.3)

@@ -6,13 +6,27 @@ members' responses and are folded into W2hat (no Padé term in P0).
 
 Nominal choices: the average of the members' frequency responses, fitted by a transfer
 function of given orders (CIFER cost, coherence 1), or the member that gives the smallest
-peak relative error to the others.
+peak relative error to the others. Given the members' measured random errors, the
+average weights each member by the inverse variance of its data at each frequency (a
+member near the edge of its coherent range counts little where a better one is
+measured).
 
 Members identified from band-limited excitations (one chirp band each, as the seed
 paper's family) are only supported by data inside their band; outside it a fitted model
 is an extrapolation. Given ``bands``, a member takes part in the average and in the
 envelope only at the grid frequencies inside its band (every grid frequency must be
 inside at least one band).
+
+Measured responses. The fitted members alone do not bound what the data allow: a fit
+smooths over its own residual, and the spectral estimates carry a random error. Given
+each member's measured response and its 1σ random error (ε_r, of the magnitude), the
+members' measurements are combined at each frequency by inverse variance (separate
+records, independent errors) into ``Ĥ`` with ``ε``, and the envelope also takes the
+measured relative error with its error bar,
+``|Ĥ/P0 − 1| + n_σ·√2·ε·|Ĥ/P0|``: the complex relative error of an estimate has the
+standard deviation √2·ε (ε is that of one component), and by the triangle inequality
+``|P/P0 − 1| ≤ |Ĥ/P0 − 1| + |P − Ĥ|/|P0|`` for the true P. With n_σ = 2 that disc holds
+the truth with 98 % probability at each frequency (Rayleigh).
 
 The weight is ``W2hat(s) = k ∏ (s + z_i)/(s + p_i)`` with ``z_i, p_i > 0`` — stable and
 minimum phase by construction. Its log-magnitude is fitted to the upper envelope with
@@ -41,6 +55,7 @@ __all__ = [
     "nominal_average",
     "nominal_min_bound",
     "fit_multiplicative_weight",
+    "combine_measurements",
     "uncertainty_from_family",
 ]
 
@@ -60,7 +75,9 @@ class UncertaintyModel:
     omega : ndarray
         Grid (rad/s).
     envelope : ndarray
-        ``max_i |P_i/P0 − 1|`` on the grid (plus the members' errors when given).
+        ``max_i |P_i/P0 − 1|`` on the grid, or the measured bound where it is larger.
+    measured_bound : ndarray or None
+        ``|Ĥ/P0 − 1| + n_σ √2 ε |Ĥ/P0|`` of the combined measurements (module docstring).
     weight_magnitude : ndarray
         ``|W2hat(jω)|`` on the grid.
     stable, minimum_phase, bounds : bool
@@ -78,6 +95,7 @@ class UncertaintyModel:
     minimum_phase: bool
     bounds: bool
     nominal_method: str
+    measured_bound: np.ndarray | None = None
 
     @property
     def margin(self) -> float:
@@ -133,11 +151,12 @@ def band_mask(bands, omega, n_models: int) -> np.ndarray:
 
 
 def nominal_average(models, omega, num_order: int, den_order: int, *, delay: bool = False,
-                    n_points: int = 30, bands=None) -> TransferFunctionFit:
+                    n_points: int = 30, bands=None, weights=None) -> TransferFunctionFit:
     """Fit ``num_order/den_order`` to the average of the members' responses.
 
     With ``bands`` (one ``(lo, hi)`` per member, rad/s) each frequency averages only
-    the members whose band holds it.
+    the members whose band holds it; ``weights`` (n_models, n_w), e.g. the inverse
+    variance of each member's data, weight the average (default equal).
 
     Returns
     -------
@@ -146,7 +165,10 @@ def nominal_average(models, omega, num_order: int, den_order: int, *, delay: boo
     omega = np.asarray(omega, float)
     r = family_responses(models, omega)
     mask = band_mask(bands, omega, r.shape[0])
-    avg = np.sum(np.where(mask, r, 0.0), axis=0) / mask.sum(axis=0)
+    w = mask.astype(float) if weights is None else np.where(mask, np.asarray(weights, float), 0.0)
+    if not np.all(w.sum(axis=0) > 0):
+        raise ValueError("no member has a positive weight at some grid frequency")
+    avg = np.sum(w * np.where(mask, r, 0.0), axis=0) / w.sum(axis=0)
     fr = FrequencyResponse(omega=omega, response=avg, coherence=np.ones(omega.size),
                            random_error=np.zeros(omega.size), averages=np.ones(omega.size, int),
                            input_name="u", output_name="average", kind="family-average")
@@ -225,9 +247,37 @@ def fit_multiplicative_weight(omega, envelope, order: int = 2, safety: float = 1
     return weight, magnitude
 
 
+def combine_measurements(responses, errors):
+    """Inverse-variance combination of several measurements of one response.
+
+    Parameters
+    ----------
+    responses : array (n_members, n_w) of complex
+        NaN where a member has no estimate.
+    errors : array (n_members, n_w)
+        1σ relative magnitude errors ε_r (inf or NaN where there is none).
+
+    Returns
+    -------
+    response, error : ndarray (n_w,)
+        NaN / inf where no member has an estimate.
+    """
+    h = np.asarray(responses, complex)
+    e = np.asarray(errors, float)
+    ok = np.isfinite(h) & np.isfinite(e) & (e > 0)
+    # variance of the complex estimate: 2 (ε |H|)²
+    var = np.where(ok, 2.0 * (np.where(ok, e, 1.0) * np.abs(np.where(ok, h, 1.0))) ** 2, np.inf)
+    w = np.where(ok, 1.0 / var, 0.0)
+    wsum = w.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        comb = np.where(wsum > 0, np.sum(w * np.where(ok, h, 0.0), axis=0) / wsum, np.nan + 0j)
+        err = np.where(wsum > 0, np.sqrt(0.5 / wsum) / np.abs(comb), np.inf)
+    return comb, err
+
+
 def uncertainty_from_family(models, omega, *, nominal="average", num_order: int = 0, den_order: int = 2,
-                            weight_order: int = 2, safety: float = 1.05, bands=None, member_errors=None,
-                            n_sigma: float = 2.0) -> UncertaintyModel:
+                            weight_order: int = 2, safety: float = 1.05, bands=None, measured=None,
+                            measured_errors=None, n_sigma: float = 2.0) -> UncertaintyModel:
     """Nominal plant and multiplicative weight from a family of models.
 
     Parameters
@@ -245,13 +295,13 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
     bands : sequence of (float, float), optional
         Band (rad/s) each member is valid in (see the module docstring); default all
         members everywhere.
-    member_errors : array (n_models, n_w), optional
-        1σ relative error of each member's response on the grid (e.g. the random error
-        ε_r of the frequency response it was fitted to): the envelope becomes
-        ``max_i (|P_i/P0 − 1| + n_sigma·ε_i)``, so the weight covers what the data
-        cannot tell apart, not only the spread of the fitted members.
+    measured, measured_errors : array (n_models, n_w), optional
+        Each member's measured response on the grid (NaN where it has none) and its 1σ
+        relative random error ε_r: the envelope also holds the measured bound of the
+        module docstring, so the weight covers what the data cannot tell apart, not
+        only the spread of the fitted members.
     n_sigma : float
-        Multiple of ``member_errors`` added.
+        Multiple of the complex error's standard deviation in the measured bound.
 
     Returns
     -------
@@ -263,8 +313,14 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
     omega = np.asarray(omega, float)
     r = family_responses(models, omega)
     mask = band_mask(bands, omega, len(models))
+    weights = None
+    if measured is not None and measured_errors is not None:
+        # where several members are measured, the better measured counts more (inverse variance)
+        e = np.asarray(measured_errors, float)
+        weights = np.where(np.isfinite(e) & (e > 0), 1.0 / np.where(e > 0, e, 1.0) ** 2, 0.0)
+        weights = np.where(mask & ~(weights > 0), np.min(weights[weights > 0], initial=1.0) * 1e-6, weights)
     if nominal == "average":
-        fit = nominal_average(models, omega, num_order, den_order, bands=bands)
+        fit = nominal_average(models, omega, num_order, den_order, bands=bands, weights=weights)
         p0_tf, p0_delay = fit.to_control(), fit.delay
         p0 = fit.response(omega)
     elif nominal == "min-bound":
@@ -279,13 +335,21 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
             p0_tf, p0_delay = control.tf(m), 0.0
     else:
         raise ValueError(f"unknown nominal choice {nominal!r}; use 'average' or 'min-bound'")
-    rel = relative_errors(r, p0)
-    if member_errors is not None:
-        extra = np.asarray(member_errors, float)
-        if extra.shape != rel.shape:
-            raise ValueError(f"member_errors has shape {extra.shape}, expected {rel.shape}")
-        rel = rel + n_sigma * np.where(np.isfinite(extra), extra, 0.0)
-    env = np.where(mask, rel, 0.0).max(axis=0)
+    env = np.where(mask, relative_errors(r, p0), 0.0).max(axis=0)
+    bound = None
+    if measured is not None:
+        h = np.asarray(measured, complex)
+        e = np.asarray(measured_errors, float) if measured_errors is not None else np.zeros(h.shape)
+        if h.shape != r.shape or e.shape != r.shape:
+            raise ValueError(f"measured responses and errors must have shape {r.shape}, got {h.shape}, {e.shape}")
+        h = np.where(mask, h, np.nan)
+        comb, err = combine_measurements(h, e)
+        ratio = comb / p0
+        bound = np.abs(ratio - 1.0) + n_sigma * np.sqrt(2.0) * err * np.abs(ratio)
+        if not np.all(np.isfinite(bound)):
+            w = omega[~np.isfinite(bound)][0]
+            raise FitError(f"no member has a measured response at {w:.3g} rad/s; narrow the band or add a member")
+        env = np.maximum(env, bound)
     weight, mag = fit_multiplicative_weight(omega, env, weight_order, safety)
     poles = weight.poles()
     zeros = weight.zeros()
@@ -293,4 +357,4 @@ def uncertainty_from_family(models, omega, *, nominal="average", num_order: int 
     min_phase = bool(np.all(np.real(zeros) < 0))
     return UncertaintyModel(nominal=p0_tf, nominal_delay=float(p0_delay), weight=weight, omega=omega, envelope=env,
                             weight_magnitude=mag, stable=stable, minimum_phase=min_phase,
-                            bounds=bool(np.all(mag >= env)), nominal_method=nominal)
+                            bounds=bool(np.all(mag >= env)), nominal_method=nominal, measured_bound=bound)

@@ -6,13 +6,15 @@ the SID_* parameters are set through the runner's parameter store and each excit
 is started the way a pilot starts it (heli: SYSTEMID from LOITER; plane: aux 184 in a
 flying mode). What the tests then read is only the log the on-board logger wrote.
 
-Helicopter: the excitation is added at the mixer (SID_AXIS 10/11), after the rate
-loops, so the cyclic the rotor sees is the controller's feedback plus an independent
-sweep; identification uses the logged cyclic commands (RATE.ROut/POut, stick units,
-exactly what the runner hands the simulator's servos) and the logged gyro (IMU.GyrX/Y).
+Helicopter: the runs give their own SID_AXIS (the acceptance tests sweep the rate
+loops, 7/8); identification uses the logged cyclic commands (RATE.ROut/POut, stick
+units, exactly what the runner hands the simulator's servos) and the logged gyro
+(IMU.GyrX/Y).
 
-Plane: elevator mixer chirps (SID_AXIS 21) on a long straight AUTO leg, the attitude
-loops and TECS closed around the airframe (the stabilising loop of the seed paper).
+Plane: chirps of the height demand (SID_AXIS 23) or the elevator mixer (21) on a long
+straight AUTO leg, the attitude loops and TECS closed around the airframe (the
+stabilising loop of the seed paper). Each run records the mean airspeed the vehicle
+measured, the operating point of the truth.
 
 Tests may import ``autopilot`` and ``sim``; ``gcs`` never does.
 """
@@ -41,6 +43,7 @@ class Run:
     t1: float = math.nan
     result: str = ""
     max_lean_deg: float = math.nan
+    airspeed: float = math.nan  # mean of the airspeed the vehicle measured (m/s; NaN without a pitot)
 
 
 @dataclass
@@ -65,7 +68,7 @@ def _set_sid(runner, values: dict) -> None:
 def _excite(runner, name, values, start, settle):
     fc = runner.flight
     _set_sid(runner, values)
-    lean = 0.0
+    lean, speeds = 0.0, []
     outcome = start()
     if not outcome.ok:
         raise RuntimeError(f"{name}: excitation refused: {outcome.reason}")
@@ -73,7 +76,8 @@ def _excite(runner, name, values, start, settle):
     while fc.sysid.active and runner.time < t0 + values["t_rec"] + 5.0:
         runner.step(1)
         lean = max(lean, math.degrees(math.acos(max(-1.0, min(1.0, math.cos(fc.nav.roll) * math.cos(fc.nav.pitch))))))
-    run = Run(name, dict(values), t0, runner.time, fc.sysid.result, lean)
+        speeds.append(fc.nav.airspeed)
+    run = Run(name, dict(values), t0, runner.time, fc.sysid.result, lean, sum(speeds) / max(len(speeds), 1))
     runner.run_for(settle)
     return run
 

@@ -24,15 +24,29 @@ estimated pitch angle carries the estimator's own dynamics), and q/δe contains 
 phugoid and short period (orders 3/4, the elevator servo lag in the delay). The loops
 around the airframe are the stabilising gain: TECS flies height with pitch (AUTO, level
 straight leg) while its throttle is locked at TECS_THR_CRUISE, so the logged elevator
-drives the airframe that `sim.linearize` describes (fixed throttle, trim at the flown
-airspeed). With the autothrottle free, the measured q/δe near the phugoid also holds the
-throttle path.
+drives the airframe that `sim.linearize` describes (fixed throttle, trim at the airspeed
+flown, which the turbulence moves by ±0.5 m/s from run to run). With the autothrottle
+free, the measured q/δe near the phugoid also holds the throttle path.
+
+Plane, why the excitation and the estimate are what they are (measured on emulator flights like these):
+in light turbulence the loop answers the gusts with elevator, so the direct estimate
+``G_uy/G_uu`` is pulled towards the loop's inverse (elevator chirps, three seeds: |q/δe|
+40–65 % low at 0.1 Hz, low every time), while the estimate referred to the injected
+excitation (``--instrument SIDD.Targ``, the joint input–output estimate) scatters about
+the truth within its error bar. It also leaks less: the two closed-loop responses it
+divides carry the phugoid (0.08 Hz, ζ 0.11) damped by the loop, where the direct one
+sees the open-loop phugoid through 40–100 s windows (calm air, 0.1 Hz: 7.8 % direct,
+8.6 % on a noise-free linear simulation of the truth, 4.4 % joint). Below 0.5 Hz the
+loop takes most of an elevator chirp back out, so the lowest band is flown as a chirp of
+the height demand (SID_AXIS 23, the loop's reference; TECS_HDEM_TCONST 0.5 s so the
+demand is not filtered away), the upper bands as elevator chirps; each chirp starts and
+ends outside the band its member covers, because a spectral window estimates only what
+its main lobe sees inside the excited band (`gcs.ident.frequency`).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 
@@ -60,12 +74,13 @@ SWEEP = dict(type=0, magnitude=30.0, f_start_hz=0.2, f_stop_hz=6.0, t_rec=60.0, 
 DOUBLET = dict(type=2, magnitude=30.0, f_start_hz=1.0, f_stop_hz=2.0, t_rec=6.0, t_fade_in=1.0, t_fade_out=3.0)
 HELI_RUNS = [("roll sweep", dict(SWEEP, axis=7)), ("pitch sweep", dict(SWEEP, axis=8)),
              ("roll doublet", dict(DOUBLET, axis=7)), ("pitch doublet", dict(DOUBLET, axis=8))]
-# Chirp bands of the plane family (Hz); each starts below the band it must cover, so the
-# lowest analysed frequency is not the edge of its own record.
-PLANE_CHIRPS = [("0.05-1 Hz", dict(f_start_hz=0.05, f_stop_hz=1.0, t_rec=200.0, t_fade_in=5.0)),
-                ("0.5-2.5 Hz", dict(f_start_hz=0.5, f_stop_hz=2.5, t_rec=40.0)),
-                ("1-6 Hz", dict(f_start_hz=1.0, f_stop_hz=6.0, t_rec=30.0))]
-PLANE_ELEVATOR = dict(axis=21, type=0, magnitude=0.1, t_fade_out=1.0, abort_alt=30.0)
+# The plane family (module docstring): height-demand chirp (m) for the lowest band, elevator
+# chirps (normalised) above; each starts below and stops above the band its member covers.
+PLANE_CHIRPS = [("height 0.05-0.6 Hz", dict(axis=23, magnitude=8.0, f_start_hz=0.05, f_stop_hz=0.6, t_rec=160.0,
+                                            t_fade_in=5.0)),
+                ("elevator 0.25-2.5 Hz", dict(axis=21, magnitude=0.3, f_start_hz=0.25, f_stop_hz=2.5, t_rec=60.0)),
+                ("elevator 1-6 Hz", dict(axis=21, magnitude=0.3, f_start_hz=1.0, f_stop_hz=6.0, t_rec=30.0))]
+PLANE_SID = dict(type=0, t_fade_out=1.0, abort_alt=30.0)
 THR_CRUISE = 0.6
 
 
@@ -99,12 +114,11 @@ def hover_table(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def plane_flight(tmp_path_factory):
-    runs = [(name, dict(PLANE_ELEVATOR, **v)) for name, v in PLANE_CHIRPS]
-    # Calm air (IMU noise and bias only): with Dryden light turbulence and a 0.2 elevator
-    # chirp the q/δe coherence falls to ≈ 0.74 and W2hat to 0.7…3.1 (see the report).
-    return fly_plane(tmp_path_factory.mktemp("emulator_plane"), runs, seed=7, mode="AUTO", wind="",
+    runs = [(name, dict(PLANE_SID, **v)) for name, v in PLANE_CHIRPS]
+    # Dryden light turbulence and the IMU's noise and bias, as the helicopter's flights
+    return fly_plane(tmp_path_factory.mktemp("emulator_plane"), runs, seed=7, mode="AUTO", wind="dryden:light",
                      params={"TECS_THR_CRUISE": THR_CRUISE, "TECS_THR_MIN": THR_CRUISE,
-                             "TECS_THR_MAX": THR_CRUISE})
+                             "TECS_THR_MAX": THR_CRUISE, "TECS_HDEM_TCONST": 0.5})
 
 
 @pytest.fixture(scope="session")
@@ -160,7 +174,15 @@ def test_heli_flapping_parameters_within_10_percent_and_covered_by_cramer_rao(he
         tv = getattr(truth, name)
         err = g.values[name] - tv
         assert abs(err) < 0.10 * abs(tv), name
-        # covered: CIFER practice takes twice the 1σ bound (gcs.ident.greybox)
+        # Covered at twice the 1σ bound (CIFER practice, gcs.ident.greybox), not once: these
+        # errors are a bias, not scatter. They keep their sign over seeds (seeds 4-6: Lbs
+        # −0.7…−1.3 %, Mas −1.25…−1.45 %), stay in calm air where the bound shrinks to
+        # 0.25 % (error/CR ≈ −5), and a noise-free linear simulation of the exact truth
+        # (sim.linearize, 100 Hz hold) driven by the logged sweeps gives −0.9 % as well: the
+        # spectral estimate's own bias at the sweep's top (its last seconds fall in the last
+        # window's taper and the record ends before the response does; a 2.5 s tail after
+        # the sweep halves it). A Cramér–Rao bound is a bound on the variance and cannot
+        # cover a bias; at 2× it does here (|error|/CR ≤ 1.8).
         assert abs(err) <= 2.0 * g.cramer_rao[name], (name, err, g.cramer_rao[name])
         assert g.cramer_rao_percent[name] <= 20.0
 
@@ -215,8 +237,11 @@ def test_gcs_ident_cli_on_an_emulator_log(heli_flight, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ plane acceptance
-def _plane_truth(table, runs):
+def _plane_truth(runs):
     """q/δe of `sim.linearize` at level trim at the flown airspeed, per µs of RCOU.C2.
+
+    The airspeed is the mean the vehicle's pitot measured over the runs, weighted by
+    their length (GPS ground speed carries the gusts' mean over the record, ±0.3 m/s).
 
     The runner maps the normalised elevator e (+ nose up) to the airframe's δe = −0.6 e rad
     (Beard & McLain: + nose down); RCOU is 1500 + 500 e µs. The 100 Hz control holds
@@ -226,11 +251,8 @@ def _plane_truth(table, runs):
     from sim.fixedwing import AIRFRAME, FixedWingParams, trim_level
     from sim.linearize import linearize
 
-    spd = table["GPS.Spd"]
-    inside = np.zeros(spd.time.size, bool)
-    for r in runs:
-        inside |= (spd.time >= r.t0) & (spd.time <= r.t1)
-    airspeed = float(np.mean(spd.values[inside]))  # ground speed; the Dryden field has zero mean
+    spans = np.array([r.t1 - r.t0 for r in runs])
+    airspeed = float(np.sum(spans * np.array([r.airspeed for r in runs])) / spans.sum())
     p = FixedWingParams()
     trim = trim_level(p, airspeed=airspeed, altitude=100.0)
     lm = linearize(AIRFRAME, p, trim.state, trim.command).select(
@@ -252,12 +274,18 @@ def _plane_truth(table, runs):
 def plane_cli(plane_flight, tmp_path_factory):
     out_dir = tmp_path_factory.mktemp("plane_ident")
     out, rep = out_dir / "plane.json", out_dir / "report"
-    code = _run_cli([str(plane_flight.log), "--input", "RCOU.C2", "--output", "IMU.GyrY",
+    code = _run_cli([str(plane_flight.log), "--input", "RCOU.C2", "--output", "IMU.GyrY", "--instrument", "SIDD.Targ",
                      "--band", f"{PLANE_BAND_HZ[0]}:{PLANE_BAND_HZ[1]}", "--orders", "3,4", "--nominal-orders", "3,5",
                      "--windows", "band", "--out", str(out), "--report", str(rep)])
     return code, out, rep
 
 
+@pytest.fixture(scope="session")
+def plane_truth(plane_flight):
+    return _plane_truth(plane_flight.runs)
+
+
+@pytest.mark.timeout(300)
 def test_plane_family_gives_nominal_and_w2hat_in_the_model_file(plane_flight, plane_cli):
     assert [r.result for r in plane_flight.runs] == ["finished"] * len(PLANE_CHIRPS)
     code, out, rep = plane_cli
@@ -265,7 +293,12 @@ def test_plane_family_gives_nominal_and_w2hat_in_the_model_file(plane_flight, pl
     doc = json.loads(out.read_text())
     unc = doc["uncertainty"]
     assert unc is not None and len(unc["members"]) == len(PLANE_CHIRPS)
+    assert unc["estimate"] == "joint input-output"
     assert unc["stable"] and unc["minimum_phase"] and unc["margin"] >= 1.0
+    # every member is used only where its measured response is coherent, inside its chirp's band
+    for m, (_, sid) in zip(unc["members"], PLANE_CHIRPS):
+        lo, hi = (w / (2 * math.pi) for w in m["band_rad_s"])
+        assert sid["f_start_hz"] < lo < hi < sid["f_stop_hz"]
     assert unc["nominal"]["delay"] == 0.0 and unc["nominal"]["dt"] is None
     # gcs synth reads the nominal plant and the weight from it
     from gcs.synth.model import read_model as synth_read
@@ -274,12 +307,12 @@ def test_plane_family_gives_nominal_and_w2hat_in_the_model_file(plane_flight, pl
     assert (rep / "uncertainty.png").exists()
 
 
-def _truth_vs_w2hat(plane_flight, plane_cli, lo_hz, hi_hz):
+def _truth_vs_w2hat(plane_truth, plane_cli, lo_hz, hi_hz):
     code, out, _ = plane_cli
     assert code == 0
     import control
     unc = json.loads(out.read_text())["uncertainty"]
-    truth, airspeed = _plane_truth(read_log(plane_flight.log), plane_flight.runs)
+    truth, airspeed = plane_truth
     omega = np.geomspace(2 * math.pi * lo_hz, 2 * math.pi * hi_hz, 200)
     p0 = control.tf(unc["nominal"]["num"], unc["nominal"]["den"])
     w2 = control.tf(unc["weight"]["num"], unc["weight"]["den"])
@@ -296,18 +329,12 @@ def _truth_vs_w2hat(plane_flight, plane_cli, lo_hz, hi_hz):
     return rel, bound
 
 
-def test_plane_nominal_within_w2hat_of_the_linearisation_above_the_phugoid(plane_flight, plane_cli):
-    rel, bound = _truth_vs_w2hat(plane_flight, plane_cli, 0.2, PLANE_BAND_HZ[1])
+@pytest.mark.timeout(300)
+def test_plane_nominal_within_w2hat_of_the_linearisation_across_the_whole_band(plane_truth, plane_cli):
+    rel, bound = _truth_vs_w2hat(plane_truth, plane_cli, *PLANE_BAND_HZ)
     assert np.all(rel <= bound)
-
-
-@pytest.mark.xfail(strict=True, reason="at 0.1 Hz, on the skirt of the phugoid (0.08 Hz, ζ ≈ 0.11), "
-                   "|P_true/P0 − 1| ≈ 0.2 exceeds |W2hat| ≈ 0.12: the spectral estimate there is biased "
-                   "(a linear simulation of the truth through the same estimator shows it too) and the "
-                   "truth is steep in the flown airspeed; see the report")
-def test_plane_nominal_within_w2hat_of_the_linearisation_across_the_whole_band(plane_flight, plane_cli):
-    rel, bound = _truth_vs_w2hat(plane_flight, plane_cli, *PLANE_BAND_HZ)
-    assert np.all(rel <= bound)
+    # and the bound says something: below 1 the sign and size of the plant are known everywhere
+    assert bound.max() < 1.0
 
 
 # ------------------------------------------------------------------ bad input from real logs

@@ -1,6 +1,7 @@
 """``identify`` and ``gcs ident`` end to end, and the diagnoses of bad input."""
 
 import argparse
+import dataclasses
 import json
 
 import numpy as np
@@ -11,6 +12,7 @@ from gcs.ident.errors import (IdentError, LowCoherenceError, MissingFieldError, 
                               RecordTooShortError)
 from gcs.ident.model_file import read_model
 from gcs.ident.pipeline import IdentRequest, identify
+from gcs.ident.report import summary_text
 from gcs.logs.table import LogEvent, LogTable, Series
 from tests.gcs.ident.conftest import BAND
 from tests.gcs.ident.heli_data import TRUTH
@@ -134,3 +136,34 @@ def test_low_coherence_is_reported(tmp_path, heli_flights):
     assert res.model.figures["warnings"]
     with pytest.raises(LowCoherenceError, match="γ²"):
         identify(table(5.0), req)
+
+
+@pytest.mark.timeout(60)
+def test_instrument_gives_the_joint_estimate_and_bad_instruments_are_named(heli_flights):
+    table = _two_sweep_table(heli_flights)
+    seg = table["SIDD.Targ"].time
+    roll = (float(seg[0]), float(seg[seg.size // 2 - 1]))  # the first SIDD run
+    req = IdentRequest(inputs=("RCOU.lat",), outputs=("RATE.p",), segment=roll, band=BAND, orders=(0, 2))
+    res = identify(table, dataclasses.replace(req, instrument=("SIDD.Targ",)))
+    fr = res.responses[("RCOU.lat", "RATE.p")]
+    assert fr.kind == "composite-instrumental" and fr.mean_coherence(BAND) > 0.8
+    assert "joint input-output" in summary_text(res)
+    with pytest.raises(IdentError, match="one per input"):
+        identify(table, dataclasses.replace(req, inputs=("RCOU.lat", "RCOU.lon"), instrument=("SIDD.Targ",)))
+    with pytest.raises(MissingFieldError, match="'SIDD.X' is not in the log"):
+        identify(table, dataclasses.replace(req, instrument=("SIDD.X",)))
+
+
+@pytest.mark.timeout(60)
+def test_a_family_member_without_coherent_data_is_named(heli_flights):
+    # a family of two roll-rate records, the second buried in sensor noise: that member has
+    # no coherent band of its own, and the diagnosis names its segment
+    table = _two_sweep_table(heli_flights)
+    p = table["RATE.p"]
+    second = p.time > p.time[0] + 0.5 * (p.time[-1] - p.time[0])
+    noisy = p.values + np.where(second, 1.0 * np.random.default_rng(3).standard_normal(p.time.size), 0.0)
+    series = dict(table.series, **{"RATE.p": Series(p.time, noisy, p.unit)})
+    table = LogTable(series, table.events, table.source, table.format)
+    req = IdentRequest(inputs=("RCOU.lat",), outputs=("RATE.p",), method="bj")  # BJ fits the pooled data anyway
+    with pytest.raises(LowCoherenceError, match=r"segment 4.* RATE.p/RCOU.lat is coherent .* excite harder"):
+        identify(table, req)
