@@ -224,15 +224,16 @@ def _built(build):
 
 def _serve(target, duration, banner: str) -> int:
     """Announce ``target`` (a Runner or a Swarm), run it until done or SIGINT/SIGTERM, close it."""
-    for warning in target.warnings:
-        print(f"autopilot: warning: {warning}", file=sys.stderr)
-    print(f"autopilot: {banner}", file=sys.stderr)
     stop = {"flag": False}
 
     def _request_stop(signum, frame):
         stop["flag"] = True
 
+    # handlers first: whoever reads the banner may signal at once, and must get a clean stop
     previous = {sig: signal.signal(sig, _request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for warning in target.warnings:
+        print(f"autopilot: warning: {warning}", file=sys.stderr)
+    print(f"autopilot: {banner}", file=sys.stderr)
     try:
         target.run(duration=duration, should_stop=lambda: stop["flag"])
     finally:

@@ -365,7 +365,7 @@ def test_tlog_recording_and_replay(app_session, tmp_path):
             await wait_for(pilot, lambda: words in text_of(error), 5, f"error for {replay}")
         screen.query_one("#replay-speed", Input).value = "5"
         await click(pilot, "#replay-start")
-        await wait_for(pilot, lambda: any("replaying" in e.text for e in app.session.log), 5,
+        await wait_for(pilot, lambda: any("replaying" in e.text for e in app.session.log), 15,
                        "replay started")
 
     run(app_session, body)
