@@ -385,8 +385,11 @@ class LogClient(ServiceClient):
         self._lock = asyncio.Lock()
         self._ftp_seq = 0
 
-    async def list(self, timeout=1.0, retries=5):
-        """Every log on the vehicle, by id (`LogEntry` list; empty when there are none)."""
+    async def list(self, timeout=1.0, retries=10):
+        """Every log on the vehicle, by id (`LogEntry` list; empty when there are none).
+
+        One request and its answer both cross the link, so at 30 % loss each try gets
+        through about half the time: ten retries, as for parameters, not five."""
         async with self._lock:
             op = LogListOp(self.channel.send, self._target, self.channel.rtt, timeout, retries)
             return await run_operation(op, self.channel)
@@ -445,7 +448,7 @@ class LogClient(ServiceClient):
                                     f"the vehicle's {vehicle_crc:08x}")
         return result
 
-    async def vehicle_crc32(self, log_id, length=0, timeout=1.0, retries=5):
+    async def vehicle_crc32(self, log_id, length=0, timeout=1.0, retries=10):
         """The vehicle's CRC-32 of the first `length` bytes (0: all) of a log, or None."""
         self._ftp_seq = (self._ftp_seq + 2) & 0xFFFF
         op = LogCrcOp(self.channel.send, self._target, self.channel.rtt, log_id, length, timeout,
