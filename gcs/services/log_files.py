@@ -36,11 +36,12 @@ from gcs.services.channel import Operation, RetryTimer, run_operation, ServiceCl
 __all__ = [
     "LogEntry", "LogDownload", "LogTransferError", "LogNotFound", "LogIntegrityError",
     "LogListOp", "LogDownloadOp", "LogCrcOp", "LogClient", "LOG_DATA_LEN", "log_file_name",
-    "missing_ranges",
+    "missing_ranges", "STALL_SECONDS",
 ]
 
 LOG_DATA_LEN = 90
 _LAST_ID = 0xFFFF
+STALL_SECONDS = 5.0  # a log download fails only after this long without a new byte (and its retries)
 _FTP_HEADER = struct.Struct("<HBBBBBBI")  # seq, session, opcode, size, req_opcode, burst, pad, offset
 _FTP_CALC_CRC32, _FTP_ACK, _FTP_NAK = 14, 128, 129
 _FTP_PAYLOAD = 251
@@ -250,6 +251,7 @@ class LogDownloadOp(Operation):
 
     def start(self, now):
         self.started = now
+        self._last_progress = now
         if self.size == 0:
             self._complete(now)
             return
@@ -281,6 +283,7 @@ class LogDownloadOp(Operation):
             self.mask[ofs:ofs + count] = b"\x01" * count
             if new:
                 self.received += new
+                self._last_progress = now
                 if self._progress is not None:
                     self._progress(self.received, self.size)
         if self.received >= self.size:
@@ -303,7 +306,9 @@ class LogDownloadOp(Operation):
             self._stale_rounds = 0
         else:
             self._stale_rounds += 1
-            if self._stale_rounds > self._retries:
+            # rounds can be short (a few round trips); a vehicle busy for a moment must not
+            # end the download, so also ask for STALL_SECONDS without a new byte
+            if self._stale_rounds > self._retries and now - self._last_progress >= STALL_SECONDS:
                 self.fail(OperationTimeout(
                     f"log {self.entry.id}: {self.size - self.received} of {self.size} bytes still "
                     f"missing after {self.rounds} repair rounds ({self._retries} without progress)"))

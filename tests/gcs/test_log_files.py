@@ -17,7 +17,7 @@ import pytest
 from gcs.errors import OperationTimeout
 from gcs.link.codec import mavlink
 from gcs.services.channel import RttEstimator
-from gcs.services.log_files import (LOG_DATA_LEN, LogClient, LogCrcOp, LogDownload, LogDownloadOp, LogEntry,
+from gcs.services.log_files import (LOG_DATA_LEN, STALL_SECONDS, LogClient, LogCrcOp, LogDownload, LogDownloadOp, LogEntry,
                                     LogListOp, log_file_name, missing_ranges)
 
 FTP = struct.Struct("<HBBBBBBI")
@@ -158,9 +158,11 @@ def test_missing_ranges_and_merging():
 def test_silent_vehicle_times_out_after_the_retries():
     vehicle = ModelVehicle({})
     vehicle.step = lambda dt: []
-    op, _ = drive(lambda send: LogDownloadOp(send, (1, 1), RttEstimator(), LogEntry(1, 1000, 0), retries=3),
-                  vehicle, max_time=120.0)
+    op, elapsed = drive(lambda send: LogDownloadOp(send, (1, 1), RttEstimator(), LogEntry(1, 1000, 0),
+                                                   retries=3), vehicle, max_time=120.0)
     assert isinstance(op.error, OperationTimeout) and "1000 of 1000 bytes still missing" in str(op.error)
+    # short rounds alone do not end it: a vehicle busy for a moment is given STALL_SECONDS
+    assert STALL_SECONDS <= elapsed < STALL_SECONDS + 3.0
 
 
 def test_list_repairs_lost_entries():
