@@ -215,7 +215,7 @@ def test_gcs_protocol_operations_take_any_answer(seed):
             op.handle_message(msg, now)
             if not op.done and op.deadline is not None and now >= op.deadline:
                 op.handle_timeout(now)
-        for _ in range(40):  # then silence: every operation must end by its retries
+        for _ in range(1000):  # then silence: every operation must end by its retries (and stall time)
             if op.done:
                 break
             now = max(now, op.deadline or now) + 0.01
