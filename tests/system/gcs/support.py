@@ -32,6 +32,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.mission_item import MissionItem, is_global_frame, renumber
+from tests.system.harness import wait_until  # one condition wait for both harnesses
 
 __all__ = [
     "mavlink", "REPO", "SPEEDUP", "MONITOR_SYSID", "free_udp_port", "wait_until",
@@ -50,18 +51,6 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
-
-
-def wait_until(condition, timeout, what, interval=0.02):
-    """Poll ``condition`` until it returns something truthy; fail after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = condition()
-        if value:
-            return value
-        if time.monotonic() >= deadline:
-            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
-        time.sleep(interval)  # the polling period of a condition wait
 
 
 def f32(value):
