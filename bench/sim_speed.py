@@ -3,7 +3,10 @@
 Single-vehicle steps per second (one Python call per step, as the vehicle runner
 uses it) and batched vehicle-steps per second for N = 1, 100, 1000, each at the
 runner's physics step (400 Hz), next to JSBSim stepping its c172x at the same rate.
-Prints a table, then one JSON line with every figure and the ratios.
+Also the IMU model's per-call cost (a fresh sample every call, from the trimmed
+hover state), against the same JSBSim step and against one heli physics step.
+Prints a table, then one JSON line with every figure, the ratios and the 1-minute
+load average (the machine is shared).
 
     python -m bench.sim_speed [--seconds 2]
 """
@@ -12,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import json
+import os
 import platform
 import tempfile
 import time
@@ -20,7 +25,8 @@ import time
 import numpy as np
 
 from sim.airframe import get_airframe
-from sim.vehicle import Batch, Vehicle
+from sim.sensors.imu import Imu
+from sim.vehicle import N_WIND, Batch, Vehicle
 
 __all__ = ["main"]
 
@@ -68,6 +74,15 @@ def measure_batch(name, n, seconds):
     return n * _rate(lambda: batch.step(commands), seconds)
 
 
+def measure_imu(seconds):
+    """IMU reads per second, each one a new sample (time moves one IMU period per call)."""
+    airframe, x0, u0 = _trimmed("heli")
+    xdot = airframe.derivative(x0, u0, airframe.pack(airframe.default_params()), np.zeros(N_WIND))
+    imu = Imu(seed=0)
+    period, ticks = 1.0 / imu.config.rate, itertools.count()
+    return _rate(lambda: imu.read(next(ticks) * period, x0, xdot), seconds)
+
+
 def measure_jsbsim(seconds):
     import jsbsim
 
@@ -91,8 +106,9 @@ def main(argv=None):
     parser.add_argument("--seconds", type=float, default=2.0, help="measuring time per figure")
     args = parser.parse_args(argv)
     jsb = measure_jsbsim(args.seconds)
-    result = {"bench": "sim_speed", "dt": DT, "machine": f"{platform.machine()} {_cores()} cores",
-              "date": time.strftime("%Y-%m-%d"), "jsbsim_c172x_steps_per_s": round(jsb)}
+    result = {"bench": "sim_speed", "dt": DT, "machine": f"{platform.machine()} {os.cpu_count()} cores",
+              "date": time.strftime("%Y-%m-%d"), "load_average_1min": round(os.getloadavg()[0], 2),
+              "jsbsim_c172x_steps_per_s": round(jsb)}
     print(f"{'case':34s} {'steps/s':>14s} {'× JSBSim':>9s}")
     print(f"{'JSBSim c172x (single)':34s} {jsb:14,.0f} {1.0:9.2f}")
     for name in ("heli", "plane"):
@@ -105,14 +121,16 @@ def main(argv=None):
             result[f"{name}_batch{n}_vehicle_steps_per_s"] = round(rate)
             result[f"{name}_batch{n}_ratio_jsbsim"] = round(rate / jsb, 2)
             print(f"{name + f' batch N={n} (vehicle-steps)':34s} {rate:14,.0f} {rate / jsb:9.2f}")
+    imu = measure_imu(args.seconds)
+    result["imu_read_per_s"] = round(imu)
+    result["imu_read_us_per_call"] = round(1e6 / imu, 2)
+    result["imu_read_ratio_jsbsim"] = round(imu / jsb, 2)
+    # > 1: one IMU read costs less than one single-vehicle heli physics step.
+    result["imu_read_ratio_heli_step"] = round(imu / result["heli_single_steps_per_s"], 2)
+    print(f"{'IMU read (calls/s, fresh sample)':34s} {imu:14,.0f} {imu / jsb:9.2f}   "
+          f"{1e6 / imu:.1f} µs/call, {result['imu_read_ratio_heli_step']:.2f}× heli single step")
     print(json.dumps(result))
     return result
-
-
-def _cores():
-    import os
-
-    return os.cpu_count()
 
 
 if __name__ == "__main__":

@@ -19,14 +19,9 @@ code   meaning
 import argparse
 import asyncio
 import enum
+import importlib
 import sys
 
-from gcs import excite_command, logs_command, relay_command, signing_command, tune_command
-from gcs.formation import command as formation_command
-from gcs.ident import command as ident_command
-from gcs.route import command as route_command
-from gcs.synth import command as synth_command
-from gcs.verify import command as bench_command
 from gcs.api import connect_async
 from gcs.errors import (ConnectionStringError, FileFormatError, GcsError, LinkError,
                         LinkLostError, OperationTimeout, RouteError, UnknownModeError,
@@ -49,6 +44,25 @@ _END_COMMANDS = (mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
 _REASON_WAIT = 0.5
 
 
+# Subcommands defined in their own modules: name -> (module, takes link_options, its
+# bad-input exception names). Only the chosen one is imported: the offline tools pull
+# in scipy, python-control and matplotlib, which would cost every ``gcs`` call seconds.
+_SUBCOMMANDS = {
+    "logs": ("gcs.logs_command", True, ("LogsInputError",)),
+    "excite": ("gcs.excite_command", True, ("ExciteInputError",)),
+    "tune": ("gcs.tune_command", True, ("TuneInputError",)),
+    "signing": ("gcs.signing_command", True, ("SigningKeyError",)),
+    "ident": ("gcs.ident.command", False, ()),
+    "synth": ("gcs.synth.command", False, ()),
+    "bench": ("gcs.verify.command", False, ()),
+    "relay": ("gcs.relay_command", False, ()),
+    "route": ("gcs.route.command", False, ()),          # ``plan``/``check`` set their own func
+    "formation": ("gcs.formation.command", False, ("FormationInputError", "PathError")),
+}
+# modules whose add_parser sets no ``func``: gcs.cli runs their ``run``
+_RUN_HERE = ("ident", "synth", "bench", "relay")
+
+
 class ExitCode(enum.IntEnum):
     """Process exit codes of ``gcs``."""
 
@@ -68,8 +82,18 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(message)
 
 
-def build_parser():
-    """The argument parser (subcommands ``mission`` and ``params``)."""
+def _chosen(argv):
+    """The subcommands whose modules to import for ``argv`` (all of them for help or typos)."""
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    if words and words[0] in _SUBCOMMANDS:
+        return (words[0],)
+    if not words or words[0] in ("app", "mission", "mode", "params"):
+        return ()
+    return tuple(_SUBCOMMANDS)
+
+
+def build_parser(argv=None, *, only=None):
+    """The argument parser; ``only`` limits the module-defined subcommands built (default all)."""
     parser = _Parser(prog="gcs", description="skyloop ground station")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
@@ -136,24 +160,30 @@ def build_parser():
     diff.add_argument("--sysid", type=int, default=None)
     diff.add_argument("--wait", type=float, default=10.0)
     diff.add_argument("--tlog", metavar="PATH")
-    logs_command.add_parser(sub, link_options)
-    excite_command.add_parser(sub, link_options)
-    tune_command.add_parser(sub, link_options)
-    signing_command.add_parser(sub, link_options)
-    # Offline work on files: no link, so these run their own ``func`` directly.
-    ident_command.add_parser(sub).set_defaults(func=ident_command.run)
-    synth_command.add_parser(sub).set_defaults(func=synth_command.run)
-    bench_command.add_parser(sub).set_defaults(func=bench_command.run)
-    relay_command.add_parser(sub).set_defaults(func=relay_command.run)
-    route_command.add_parser(sub)  # offline too; ``plan`` and ``check`` set their own ``func``
-    formation_command.add_parser(sub)  # opens its own links: its ``func`` runs it
+    for name in (tuple(_SUBCOMMANDS) if only is None else only):
+        module_name, linked, _ = _SUBCOMMANDS[name]
+        module = importlib.import_module(module_name)
+        p = module.add_parser(sub, link_options) if linked else module.add_parser(sub)
+        if name in _RUN_HERE:  # offline work on files: no link, the module runs it
+            p.set_defaults(func=module.run)
     return parser
+
+
+def _input_errors(names):
+    """The bad-input exception classes of the loaded subcommand modules."""
+    found = []
+    for name in names:
+        module_name, _, errors = _SUBCOMMANDS[name]
+        module = sys.modules.get(module_name)
+        found.extend(getattr(module, e) for e in errors if module is not None)
+    return tuple(found)
 
 
 def main(argv=None):
     """Run ``gcs``; returns the exit code."""
+    loaded = _chosen(argv)
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(only=loaded).parse_args(argv)
         if args.command == "app" or (args.command is None and _interactive()):
             return _run_app(args)
         if getattr(args, "func", None) is not None:
@@ -166,10 +196,10 @@ def main(argv=None):
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except KeyboardInterrupt:
         return _fail(ExitCode.INTERRUPTED, "interrupted")
-    except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError, RouteError,
-            excite_command.ExciteInputError, logs_command.LogsInputError,
-            signing_command.SigningKeyError, tune_command.TuneInputError,
-            formation_command.FormationInputError, formation_command.PathError) as exc:
+    except (ConnectionStringError, FileFormatError, UnknownModeError, ParamValueError,
+            RouteError) as exc:
+        return _fail(ExitCode.BAD_INPUT, str(exc))
+    except _input_errors(loaded) as exc:
         return _fail(ExitCode.BAD_INPUT, str(exc))
     except (VehicleNotFoundError, LinkLostError) as exc:
         return _fail(ExitCode.NO_VEHICLE, str(exc))

@@ -1,4 +1,6 @@
-"""The physics demo runs as `make demo` runs it and prints both summaries."""
+"""The physics-only demo, `python -m sim.demo` (a hover and a level flight, no MAVLink),
+runs in a subprocess and prints both summaries. (`make demo` runs the ground-station
+demo, `gcs.demo`, which is tested with the gcs package.)"""
 
 import subprocess
 import sys

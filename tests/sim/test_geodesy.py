@@ -11,6 +11,8 @@ from sim.geodesy import (
     initial_bearing, lla_to_ecef, lla_to_ned, meridian_arc, ned_to_lla,
 )
 
+pytestmark = pytest.mark.timeout(60)
+
 HOMES = [DEFAULT_HOME, GeodeticPoint(lat=math.radians(-35.36), lon=math.radians(149.17), alt=584.0),
          GeodeticPoint(lat=math.radians(78.2), lon=math.radians(-179.99), alt=10.0)]
 

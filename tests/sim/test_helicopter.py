@@ -15,6 +15,8 @@ from sim.rigid_body import GRAVITY, PD, QW, QZ
 from sim.rotations import euler_to_quat, quat_to_euler
 from sim.vehicle import Vehicle
 
+pytestmark = pytest.mark.timeout(60)
+
 STATES = ["u", "v", "w", "p", "q", "r", "roll", "pitch", "a_s", "b_s"]
 # Eigenvalues of the notes' level-hover linear model without the gyro.
 NOTES_EIGS = [-4.40 + 14.6j, -4.40 - 14.6j, -4.13 + 11.4j, -4.13 - 11.4j, -0.633, -0.606,
@@ -58,12 +60,26 @@ def _table_matrix(roll=0.0, thrust_over_mass=GRAVITY):
     return a
 
 
-def _assert_eigs_match(measured, reference, rel):
+# The notes print the slow eigenvalues to three decimals (−0.054, +0.037, −0.633,
+# −0.606), so each printed real part is only known to ±0.0005 1/s. A 2 % band on a
+# real part of 0.037 is 0.0007, barely above that rounding: the real-part check gets
+# this floor so it tests the model, not the notes' last digit.
+PRINTED_REAL_ROUNDING = 0.0005
+
+
+def _assert_eigs_match(measured, reference, rel, real_floor=PRINTED_REAL_ROUNDING):
+    """Pair eigenvalues one to one (least total distance); each pair must agree within
+    ``rel`` of |λref| and, separately, in its real part within ``rel`` of |Re λref| plus
+    ``real_floor``: a distance check on |λ| alone would let a small real part (the
+    damping of the slow modes) be 18 % off."""
     measured, reference = np.asarray(measured), np.asarray(reference)
+    assert measured.shape == reference.shape, (measured, reference)
     cost = np.abs(measured[:, None] - reference[None, :])
     rows, cols = linear_sum_assignment(cost)
     for r, c in zip(rows, cols):
-        assert abs(measured[r] - reference[c]) <= rel * abs(reference[c]), (measured[r], reference[c])
+        got, ref = measured[r], reference[c]
+        assert abs(got - ref) <= rel * abs(ref), (got, ref)
+        assert abs(got.real - ref.real) <= rel * abs(ref.real) + real_floor, ("real part", got, ref)
 
 
 @pytest.fixture(scope="module")
@@ -87,8 +103,21 @@ def test_reference_table_has_the_notes_eigenvalues():
 
 
 def test_level_hover_jacobian_reproduces_the_notes_eigenvalues(no_gyro):
-    # The notes' model is a small-perturbation model about a level attitude: the
-    # Jacobian at the hover trim's velocities, rates and controls but zero roll.
+    """The notes' eigenvalues within 2 % (and their real parts within 2 %), from the
+    Jacobian at the hover trim's velocities, rates, flapping, servos and commands but at a
+    level attitude (roll and pitch zero).
+
+    Why level: the eigenvalues in helicopter-notes.md ("A truth model for the
+    simulator") are those of the linear model of its "Model structure (4.2)" section,
+    which is linearised about a level attitude: gravity enters as ``u̇ = … − g θ`` and
+    ``v̇ = … + g φ`` with unit coefficients and not at all in ``ẇ``, and the Euler
+    kinematics are ``θ̇ = q``. About the true trim's 2.6° roll the same
+    linearisation has ``g cos φ0 φ``, ``−g sin φ0 φ`` in ``ẇ`` and ``θ̇ = q cos φ0 −
+    r sin φ0``, terms the notes' model does not have; the nearly degenerate slow modes
+    move 21–31 % in |λ| with them (checked against the table plus those terms in
+    ``test_trimmed_hover_is_the_table_plus_rigid_body_kinematics``). So the level
+    attitude is the notes' linearisation point and the like-for-like comparison.
+    """
     params, trim, _ = no_gyro
     x = trim.state.copy()
     x[QW:QZ + 1] = euler_to_quat(0.0, 0.0, 0.0)

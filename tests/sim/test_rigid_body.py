@@ -11,6 +11,8 @@ from sim.integrate import rk4_step
 from sim.rigid_body import GRAVITY, N_RIGID, P, PD, QW, R, U, W, rigid_body_derivative
 from sim.rotations import euler_to_quat, quat_to_dcm, quat_to_euler
 
+pytestmark = pytest.mark.timeout(60)
+
 INERTIA = np.array([0.8244, 1.135, 1.759, 0.1204])  # Aerosonde Jx Jy Jz Jxz
 
 

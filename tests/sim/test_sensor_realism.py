@@ -12,6 +12,8 @@ from sim.sensors._common import GaussMarkov, NormalStream, gauss_markov_coeffici
 from sim.sensors.gps import NO_FIX
 from sim.rotations import euler_to_quat
 
+pytestmark = pytest.mark.timeout(60)
+
 QUIET = dict(gyro_noise_density=0.0, gyro_bias_sigma=0.0, gyro_bias_random_walk=0.0,
              accel_noise_density=0.0, accel_bias_sigma=0.0, accel_bias_random_walk=0.0)
 

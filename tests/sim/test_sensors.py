@@ -1,7 +1,6 @@
 """IMU, GPS, barometer and magnetometer models."""
 
 import math
-import time as wallclock
 
 import numpy as np
 import pytest
@@ -14,6 +13,8 @@ from sim.sensors.baro import Baro, BaroConfig, isa_density, isa_pressure, isa_te
 from sim.sensors.gps import Gps, GpsConfig
 from sim.sensors.imu import Imu, ImuConfig
 from sim.sensors.mag import Mag, MagConfig, earth_field_ned, heading_from_field
+
+pytestmark = pytest.mark.timeout(60)
 
 QUIET_IMU = ImuConfig(gyro_noise_density=0.0, gyro_bias_sigma=0.0, gyro_bias_random_walk=0.0,
                       accel_noise_density=0.0, accel_bias_sigma=0.0, accel_bias_random_walk=0.0)
@@ -86,17 +87,6 @@ def test_imu_samples_at_its_rate_and_holds():
 def test_imu_saturates_at_its_range():
     x = _state(rates=(50.0, 0.0, 0.0))
     assert Imu(QUIET_IMU).read(0.0, x, _derivative(x)).gyro[0] == pytest.approx(QUIET_IMU.gyro_range)
-
-
-def test_imu_per_call_overhead_is_small():
-    imu = Imu(seed=0)
-    x = _state(vel=(10.0, 0.0, 0.0))
-    xd = _derivative(x)
-    start = wallclock.perf_counter()
-    for k in range(2000):
-        imu.read(k * 0.0025, x, xd)
-    per_call = (wallclock.perf_counter() - start) / 2000
-    assert per_call < 100e-6
 
 
 # --- GPS ----------------------------------------------------------------------

@@ -6,6 +6,8 @@ import pytest
 from sim.errors import SimConfigError
 from sim.terrain import Terrain, TerrainConfig, feature_height
 
+pytestmark = pytest.mark.timeout(60)
+
 SMALL = TerrainConfig(half_extent=1000.0, resolution=10.0, hill_count=6, ridge_count=2)
 
 

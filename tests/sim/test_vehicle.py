@@ -7,6 +7,8 @@ from sim.airframe import AIRFRAME_NAMES, get_airframe
 from sim.errors import SimConfigError
 from sim.vehicle import Batch, Vehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _trim(name):
     if name == "heli":

@@ -16,6 +16,8 @@ from sim.wind.field import WindConfig, WindField, ned_to_body
 from sim.wind.gust import DiscreteGust, GustConfig, gust_profile, one_minus_cosine, one_minus_cosine_pulse
 from sim.wind.steady import SteadyWindConfig, steady_wind_ned
 
+pytestmark = pytest.mark.timeout(60)
+
 
 def _formula(x, d_m, v_m):
     # The MIL-F-8785C shape written out independently of the implementation.
