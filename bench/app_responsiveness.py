@@ -1,4 +1,5 @@
-"""Ground-station app responsiveness with 20 vehicles streaming telemetry at 10 Hz.
+"""Ground-station app responsiveness with 20 vehicles streaming telemetry at 10 Hz,
+side by side with a light baseline (2 vehicles at the same rate) in the same run.
 
 The load is a light pymavlink telemetry generator in a subprocess (not 20 autopilot
 processes, which would saturate a 2-core machine by themselves): 20 system ids, each
@@ -14,10 +15,15 @@ press we time
 * paint latency: from posting to the flight panel rendering the newly selected vehicle.
 
 CPU is the app process's user+system time over the measured window (the generator's
-own CPU is not counted), as a percentage of one core. Prints a short report, then one
-JSON line.
+own CPU is not counted), as a percentage of one core.
 
-    python -m bench.app_responsiveness [--vehicles 20] [--rate 10] [--presses 100]
+Baseline: the same app, generator and presses with ``--baseline-vehicles`` (default 2:
+the fewest for which ``n`` changes the selection, so the same repaint is timed), run
+first, then the full fleet; the ratios (fleet / baseline) say what the fleet itself
+costs on this machine at this moment. Prints a short report, then one JSON line.
+
+    python -m bench.app_responsiveness [--vehicles 20] [--baseline-vehicles 2] [--rate 10]
+                                       [--presses 100]
 """
 
 import argparse
@@ -172,10 +178,38 @@ async def measure(port, vehicles, presses, interval):
     }
 
 
+FIGURES = ("handler_ms_median", "handler_ms_p95", "paint_ms_median", "paint_ms_p95",
+           "cpu_percent")
+
+
+def run(vehicles, rate, presses, interval):
+    """One measurement: a generator subprocess for `vehicles`, the app against it."""
+    port = _free_port()
+    gen = subprocess.Popen([sys.executable, "-m", "bench.app_responsiveness", "--generate",
+                            str(port), "--vehicles", str(vehicles), "--rate", str(rate)],
+                           cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    try:
+        return asyncio.run(measure(port, vehicles, presses, interval))
+    finally:
+        gen.terminate()
+        gen.wait(timeout=5)
+
+
+def _report(result, rate):
+    print(f"{result['vehicles']} vehicles at {rate} Hz ({result['packets_per_s']} packets/s "
+          f"heard), {result['handled']} key presses")
+    print(f"  key handler latency: median {result['handler_ms_median']} ms, "
+          f"p95 {result['handler_ms_p95']} ms")
+    print(f"  to repaint:          median {result['paint_ms_median']} ms, "
+          f"p95 {result['paint_ms_p95']} ms")
+    print(f"  app CPU: {result['cpu_percent']} % of one core")
+
+
 def main(argv=None):
     """Run the benchmark; prints a report and one JSON line."""
     parser = argparse.ArgumentParser(prog="python -m bench.app_responsiveness")
     parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--baseline-vehicles", type=int, default=2)
     parser.add_argument("--rate", type=int, default=10, help="telemetry rate per vehicle, Hz")
     parser.add_argument("--presses", type=int, default=100)
     parser.add_argument("--interval", type=float, default=0.2, help="between presses, s")
@@ -185,27 +219,24 @@ def main(argv=None):
     if args.generate:
         generate(args.generate, args.vehicles, args.rate, args.seconds)
         return 0
-    port = _free_port()
-    gen = subprocess.Popen([sys.executable, "-m", "bench.app_responsiveness", "--generate",
-                            str(port), "--vehicles", str(args.vehicles), "--rate",
-                            str(args.rate)], cwd=os.path.dirname(os.path.dirname(
-                                os.path.abspath(__file__))))
-    try:
-        result = asyncio.run(measure(port, args.vehicles, args.presses, args.interval))
-    finally:
-        gen.terminate()
-        gen.wait(timeout=5)
+    if args.baseline_vehicles < 2:
+        parser.error("--baseline-vehicles must be at least 2 (n must change the selection)")
+    load_before = os.getloadavg()[0]
+    baseline = run(args.baseline_vehicles, args.rate, args.presses, args.interval)
+    result = run(args.vehicles, args.rate, args.presses, args.interval)
+    result["baseline"] = baseline
+    result["ratio"] = {k: round(result[k] / max(baseline[k], 1e-9), 2) for k in FIGURES}
     result.update({"rate_hz": args.rate, "cpus": os.cpu_count(),
+                   "load_avg_1m_before": round(load_before, 2),
                    "load_avg_1m": round(os.getloadavg()[0], 2),
                    "python": platform.python_version()})
-    print(f"{args.vehicles} vehicles at {args.rate} Hz ({result['packets_per_s']} packets/s "
-          f"heard), {result['handled']} key presses")
-    print(f"  key handler latency: median {result['handler_ms_median']} ms, "
-          f"p95 {result['handler_ms_p95']} ms")
-    print(f"  to repaint:          median {result['paint_ms_median']} ms, "
-          f"p95 {result['paint_ms_p95']} ms")
-    print(f"  app CPU: {result['cpu_percent']} % of one core "
-          f"(load average {result['load_avg_1m']} on {result['cpus']} CPUs)")
+    print("baseline:")
+    _report(baseline, args.rate)
+    print("fleet:")
+    _report(result, args.rate)
+    print("  fleet / baseline: " + ", ".join(f"{k} x{v}" for k, v in result["ratio"].items()))
+    print(f"  (load average {result['load_avg_1m_before']} before, {result['load_avg_1m']} "
+          f"after, on {result['cpus']} CPUs)")
     print(json.dumps(result), flush=True)
     return 0
 

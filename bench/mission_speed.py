@@ -40,18 +40,22 @@ def _offset(lat, lon, north, east):
 def _mission(frame, home_lat, home_lon, home_alt):
     wp, rel = mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
     items = [MissionItem(frame=mavlink.MAV_FRAME_GLOBAL, command=wp, x=home_lat, y=home_lon, z=home_alt)]
+    # Both are whole flights from the ground: take-off, a circuit, back down and disarmed.
     if frame == "heli":
         items.append(MissionItem(frame=rel, command=mavlink.MAV_CMD_NAV_TAKEOFF, z=10.0))
-        corners = [(40, 0), (40, 40), (0, 40)]
-        alt, radius = 10.0, 2.0
-    else:
-        corners = [(600, 0), (600, 400), (0, 400), (0, 0)]
-        alt, radius = 100.0, 40.0
-    for north, east in corners:
+        corners, radius = [(40, 0, 10.0), (40, 40, 10.0), (0, 40, 10.0)], 2.0
+    else:  # the circuit of tests/system/data/plane_mission.plan, ending in a straight-in landing
+        items.append(MissionItem(frame=rel, command=mavlink.MAV_CMD_NAV_TAKEOFF, param1=10.0,
+                                 x=home_lat, y=home_lon, z=40.0))
+        corners, radius = [(900, 0, 50.0), (900, 500, 50.0), (-300, 500, 40.0), (-300, 0, 30.0)], 0.0
+    for north, east, alt in corners:
         lat, lon = _offset(home_lat, home_lon, north, east)
         items.append(MissionItem(frame=rel, command=wp, param2=radius, x=lat, y=lon, z=alt))
     if frame == "heli":
         items.append(MissionItem(frame=rel, command=mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH))
+    else:
+        lat, lon = _offset(home_lat, home_lon, 300, 0)
+        items.append(MissionItem(frame=rel, command=mavlink.MAV_CMD_NAV_LAND, x=lat, y=lon, z=0.0))
     return items
 
 
@@ -74,8 +78,6 @@ def fly_mission(frame: str, timeout: float = 240.0) -> dict:
     port = free_udp_port()
     args = [sys.executable, "-m", "autopilot.cli", "--frame", frame, "--lockstep", "--seed", "3",
             "--mavlink", f"udpout:127.0.0.1:{port}"]
-    if frame == "plane":
-        args.append("--airborne")
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     heard = [0]
     try:
@@ -90,14 +92,9 @@ def fly_mission(frame: str, timeout: float = 240.0) -> dict:
             start_sim, start_wall = vehicle.state.time_boot, time.perf_counter()
             if frame == "heli":
                 vehicle.set_mode("GUIDED")
-                _arm(vehicle)
-                vehicle.set_mode("AUTO")
-                done = lambda s: s.last_reached == last and not s.armed  # noqa: E731
-            else:
-                _arm(vehicle)
-                vehicle.set_mode("AUTO")
-                done = lambda s: s.last_reached == last  # noqa: E731
-            vehicle.wait_for(done, timeout)
+            _arm(vehicle)
+            vehicle.set_mode("AUTO")
+            vehicle.wait_for(lambda s: s.last_reached == last and not s.armed, timeout)
             wall = time.perf_counter() - start_wall
             simulated = vehicle.state.time_boot - start_sim
             heard[0] = vehicle.link_status().packets

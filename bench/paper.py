@@ -1,5 +1,9 @@
 """The seed paper's benchmark: default loop vs mixed H2/H∞ vs preview, on identical runs.
 
+The mixed H2/H∞ controller flies twice: "robust (mixed H2/Hinf)", 1-DOF on the height
+error, and "robust 2-DOF (+ climb-rate FF)", the same feedback plus the design's
+climb-rate feed-forward (``SSC_FF``); every claim is reported for each.
+
 Every controller flies the scenario (default: the staircase, 300 s at 100 Hz control,
 400 Hz physics, the full nonlinear Aerosonde) twice — calm with a perfect altitude
 measurement, then with the 1 − cosine gust and the altitude noise — on the same

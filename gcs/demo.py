@@ -2,7 +2,7 @@
 
 In a terminal: starts a helicopter (system 1) and a plane already flying its
 circuit (system 2) as ``autopilot`` subprocesses sending to one UDP port, and
-opens the app connected to both (quit with ``q``; both emulators stop with it).
+opens the app connected to both (quit with ``ctrl+q``; both emulators stop with it).
 Without a terminal (CI, a pipe): flies the app's short scripted mission headless
 on the helicopter and prints the summary, exiting 0 only if it flew.
 

@@ -19,10 +19,13 @@ Axes (``SID_AXIS``, numbered as ArduPilot's and the autopilot's
 ``autopilot/flight/excitation/setup.py``; the ground station cannot import it and
 keeps this copy of the table): helicopter ``roll``, ``pitch``, ``yaw`` at ``angle``
 (1–3), ``rate`` (7–9) or ``mixer`` (10–12) level and ``collective`` (13, mixer);
-plane ``aileron``, ``elevator``, ``rudder`` (20–22, mixer) and ``altitude`` (23, the
-height demand). ``SID_MAGNITUDE`` is in the axis's unit: deg (angle), deg/s (rate and
-the yaw "angle" axis, which moves the heading target at a rate), −1..1 of travel
-(mixer), m (altitude).
+plane ``aileron`` and ``elevator`` at ``angle`` (24–25: bank, pitch demand), ``rate``
+(26–27) or ``mixer`` (20–21) level, ``rudder`` at ``rate`` (28: yaw-rate demand) or
+``mixer`` (22), and ``altitude`` (23, the height demand). Without a level a
+helicopter is excited at the rate loop and a plane at the mixer (its surfaces, as
+before the plane had angle and rate axes). ``SID_MAGNITUDE`` is in the axis's unit:
+deg (angle), deg/s (rate and the heli's yaw "angle" axis, which moves the heading
+target at a rate), −1..1 of travel (mixer), m (altitude).
 """
 
 import math
@@ -35,7 +38,8 @@ from gcs.services.command import CommandError
 
 __all__ = [
     "ExcitationSpec", "ExcitationOutcome", "ExcitationSpecError", "ExcitationRefused", "SIGNAL_TYPES",
-    "HELI_AXES", "PLANE_AXES", "resolve_axis", "input_levels", "magnitude_unit", "run_excitation",
+    "HELI_AXES", "PLANE_AXES", "resolve_axis", "input_levels", "default_level", "magnitude_unit",
+    "run_excitation",
     "abort_excitation", "SYSTEMID_MODE", "AUX_SYSTEMID",
 ]
 
@@ -50,11 +54,17 @@ _HELI_NUMBERS = {
     ("roll", "rate"): 7, ("pitch", "rate"): 8, ("yaw", "rate"): 9,
     ("roll", "mixer"): 10, ("pitch", "mixer"): 11, ("yaw", "mixer"): 12, ("collective", "mixer"): 13,
 }
-_PLANE_NUMBERS = {"aileron": 20, "elevator": 21, "rudder": 22, "altitude": 23}
+_PLANE_NUMBERS = {
+    ("aileron", "mixer"): 20, ("elevator", "mixer"): 21, ("rudder", "mixer"): 22,
+    ("altitude", "altitude"): 23, ("aileron", "angle"): 24, ("elevator", "angle"): 25,
+    ("aileron", "rate"): 26, ("elevator", "rate"): 27, ("rudder", "rate"): 28,
+}
+_LEVEL_ORDER = ("angle", "rate", "mixer", "altitude")
 _MIXER = "-1..1"
 _UNITS = {1: "deg", 2: "deg", 3: "deg/s", 4: "deg", 5: "deg", 6: "deg/s",
           7: "deg/s", 8: "deg/s", 9: "deg/s", 10: _MIXER, 11: _MIXER, 12: _MIXER, 13: _MIXER,
-          20: _MIXER, 21: _MIXER, 22: _MIXER, 23: "m"}
+          20: _MIXER, 21: _MIXER, 22: _MIXER, 23: "m", 24: "deg", 25: "deg",
+          26: "deg/s", 27: "deg/s", 28: "deg/s"}
 _PARAMS = {"axis": "SID_AXIS", "signal": "SID_TYPE", "magnitude": "SID_MAGNITUDE",
            "f_start_hz": "SID_F_START_HZ", "f_stop_hz": "SID_F_STOP_HZ", "record_s": "SID_T_REC",
            "fade_in_s": "SID_T_FADE_IN", "fade_out_s": "SID_T_FADE_OUT",
@@ -87,26 +97,34 @@ class ExcitationRefused(GcsError):
 
 
 def input_levels(axis, heli):
-    """Where `axis` (a name) can be injected: angle/rate/mixer for heli roll, pitch, yaw.
+    """Where `axis` (a name) can be injected, in the order angle, rate, mixer.
 
-    The collective and the plane's surfaces are mixer-only; the plane's altitude axis
-    moves the height demand. An unknown name has none.
+    Heli roll, pitch, yaw and the plane's aileron and elevator: angle, rate, mixer;
+    the plane's rudder: rate, mixer; the collective: mixer; the plane's altitude axis
+    moves the height demand (level ``altitude``). An unknown name has none.
     """
     name = str(axis).strip().lower()
-    if heli:
-        if name in ("roll", "pitch", "yaw"):
-            return ("angle", "rate", "mixer")
-        return ("mixer",) if name == "collective" else ()
-    if name in _PLANE_NUMBERS:
-        return ("altitude",) if name == "altitude" else ("mixer",)
-    return ()
+    numbers = _HELI_NUMBERS if heli else _PLANE_NUMBERS
+    levels = {level for (n, level) in numbers if n == name}
+    return tuple(level for level in _LEVEL_ORDER if level in levels)
+
+
+def default_level(axis, heli):
+    """The level `axis` is excited at when none is chosen (None for an unknown name).
+
+    A helicopter's rate loop (ArduPilot's advice for identification data); a plane's
+    surfaces (its mixer, the bare airframe); the only level where there is one.
+    """
+    levels = input_levels(axis, heli)
+    preferred = "rate" if heli else "mixer"
+    return preferred if preferred in levels else (levels[0] if levels else None)
 
 
 def resolve_axis(axis, level, heli, labels=None):
     """SID_AXIS number for `axis` (name or number) on a helicopter (`heli`) or plane.
 
-    `level` (angle, rate, mixer) matters for heli roll, pitch and yaw only; `labels`
-    as in `ExcitationSpec.sid_values`.
+    `level` (angle, rate, mixer; None: `default_level`) matters for the axes that have
+    more than one (`input_levels`); `labels` as in `ExcitationSpec.sid_values`.
 
     Raises
     ------
@@ -117,24 +135,27 @@ def resolve_axis(axis, level, heli, labels=None):
     text = str(axis).strip().lower()
     if text.isdigit():
         return int(text)
-    if heli:
-        if text in _PLANE_NUMBERS:
+    levels = input_levels(text, heli)
+    if not levels:
+        if heli and input_levels(text, False):
             raise ExcitationSpecError("axis", f"{label} (SID_AXIS) {axis}: a plane axis; a helicopter "
                                               "has roll, pitch, yaw, collective")
-        if text == "collective":
-            return 13
-        number = _HELI_NUMBERS.get((text, level))
-        if number is None:
-            if (text, "rate") in _HELI_NUMBERS:
-                raise ExcitationSpecError("level", f"{names['level']} {level!r} unknown for {text}; "
-                                                   "choose angle, rate or mixer")
+        if heli:
             raise ExcitationSpecError("axis", f"{label} (SID_AXIS) {axis!r} unknown; choose roll, "
                                               "pitch, yaw or collective")
-        return number
-    if text in _PLANE_NUMBERS:
-        return _PLANE_NUMBERS[text]
-    raise ExcitationSpecError("axis", f"{label} (SID_AXIS) {axis!r} unknown for a plane; choose "
-                                      "aileron, elevator, rudder, altitude")
+        raise ExcitationSpecError("axis", f"{label} (SID_AXIS) {axis!r} unknown for a plane; choose "
+                                          "aileron, elevator, rudder, altitude")
+    if not level or len(levels) == 1:
+        # an axis with one level takes it whatever level a form or option still shows
+        level = default_level(text, heli)
+    if level not in levels:
+        raise ExcitationSpecError("level", f"{names['level']} {level!r} unknown for {text}; "
+                                           f"choose {_either(levels)}")
+    return (_HELI_NUMBERS if heli else _PLANE_NUMBERS)[(text, level)]
+
+
+def _either(words):
+    return words[0] if len(words) == 1 else f"{', '.join(words[:-1])} or {words[-1]}"
 
 
 def magnitude_unit(axis_number):
@@ -150,8 +171,10 @@ class ExcitationSpec:
     ----------
     axis : str or int
         Axis name (see the module docstring) or the SID_AXIS number.
-    level : str
-        ``angle``, ``rate`` or ``mixer``: injection point of heli roll/pitch/yaw.
+    level : str or None
+        ``angle``, ``rate`` or ``mixer``: injection point of heli roll/pitch/yaw and the
+        plane's aileron/elevator (angle, rate, mixer) and rudder (rate, mixer); None:
+        `default_level` (helicopter rate, plane mixer).
     signal : str
         A key of `SIGNAL_TYPES`.
     magnitude : float
@@ -166,7 +189,7 @@ class ExcitationSpec:
     """
 
     axis: object
-    level: str = "rate"
+    level: str = None
     signal: str = "chirp"
     magnitude: float = 0.0
     f_start_hz: float = 0.5
@@ -270,8 +293,9 @@ class ExcitationSpec:
         """One line for confirmations and logs (call `sid_values` first)."""
         axis = self.axis_number(heli)
         unit = magnitude_unit(axis)
+        level = self.level if self.level is not None else default_level(self.axis, heli)
         where = str(self.axis) if str(self.axis).isdigit() else \
-            f"{self.axis}{f' {self.level}' if len(input_levels(self.axis, heli)) > 1 else ''}"
+            f"{self.axis}{f' {level}' if len(input_levels(self.axis, heli)) > 1 else ''}"
         return (f"{self.signal} {self.f_start_hz:g}-{self.f_stop_hz:g} Hz, {self.magnitude:g}"
                 f"{f' {unit}' if unit else ''} on {where} (SID_AXIS {axis}), {self.record_s:g} s")
 

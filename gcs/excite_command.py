@@ -8,23 +8,26 @@ Example::
 A thin command line over `gcs.excitation` (which the app's Tune screen uses too).
 Steps: set the ``SID_*`` parameters (each verified by the vehicle's echo), start the
 excitation (helicopter: mode SYSTEMID; plane: MAV_CMD_DO_AUX_FUNCTION 184 high),
-report progress from the vehicle's clock, wait for its "SystemID Finished" (or
-abort) message, then download the current log (saved as by ``gcs logs download``)
-and print its path. Exit code 0 when the input ran to the end, 1 when it was
+report progress from the vehicle's clock (`gcs.progress.ProgressBar` on stderr), wait
+for its "SystemID Finished" (or abort) message, then download the current log (saved
+as by ``gcs logs download``; ``--out`` is checked before the input starts) and print
+its path. Exit code 0 when the input ran to the end, 1 when it was
 refused or aborted (the log is still downloaded after an abort), 2 when the options
 are inconsistent (nothing is sent).
 
 Axes: ``roll``, ``pitch``, ``yaw``, ``collective`` (helicopter, at ``--input``
-angle, rate or mixer level: SID_AXIS 1–3, 7–9, 10–13; collective is mixer only) or
-``aileron``, ``elevator``, ``rudder``, ``altitude`` (plane: SID_AXIS 20–23), or the
-SID_AXIS number itself.
+angle, rate or mixer level: SID_AXIS 1–3, 7–9, 10–13; collective is mixer only;
+default rate) or ``aileron``, ``elevator`` (plane, at ``--input`` angle 24–25, rate
+26–27 or mixer 20–21), ``rudder`` (rate 28 or mixer 22), ``altitude`` (23, the height
+demand); a plane's default is the mixer; or the SID_AXIS number itself.
 """
 
 import sys
 
 from gcs.excitation import SIGNAL_TYPES, ExcitationSpec, run_excitation
 from gcs.excitation import ExcitationSpecError as ExciteInputError  # the name gcs.cli catches
-from gcs.logs_command import download_and_save, print_download
+from gcs.logs_command import LogsInputError, check_out, download_and_save, print_download
+from gcs.progress import SECONDS, ProgressBar
 
 __all__ = ["add_parser", "run", "ExciteInputError", "spec_from_args", "OPTION_LABELS"]
 
@@ -41,8 +44,9 @@ def add_parser(subparsers, link_options):
     p.add_argument("--axis", required=True,
                    help="roll, pitch, yaw, collective (heli); aileron, elevator, rudder, altitude "
                         "(plane); or a SID_AXIS number")
-    p.add_argument("--input", choices=("angle", "rate", "mixer"), default="rate",
-                   help="helicopter injection level for roll/pitch/yaw (default rate)")
+    p.add_argument("--input", choices=("angle", "rate", "mixer"), default=None,
+                   help="injection level: angle, rate or mixer (default: rate on a helicopter, "
+                        "mixer on a plane; the rudder has rate and mixer)")
     p.add_argument("--type", choices=sorted(SIGNAL_TYPES), default="chirp",
                    help="chirp (ArduPilot's exponential), sweep (linear), doublet, 3211")
     p.add_argument("--f0", type=float, default=0.5, metavar="HZ", help="SID_F_START_HZ (default 0.5)")
@@ -77,15 +81,20 @@ async def run(args, vehicle):
     """Run ``gcs excite`` on `vehicle`; returns the exit code."""
     spec = spec_from_args(args)
     spec.sid_values(vehicle.is_copter, OPTION_LABELS)  # refused here, naming the option
-    shown = [-1]
+    if not args.no_download:
+        try:
+            check_out(args.out)  # before the aircraft moves, not after
+        except LogsInputError as exc:
+            raise ExciteInputError("out", str(exc)) from None
+    bar = ProgressBar("excitation", SECONDS)  # vehicle seconds; its rate is the speed-up
 
     def progress(elapsed, duration):
-        tenth = int(10 * elapsed / duration)
-        if 0 <= tenth <= 10 and tenth > shown[0]:
-            shown[0] = tenth
-            _note(f"excitation: {min(100, 10 * tenth)} % ({elapsed:.0f}/{duration:g} s)")
+        bar.update(min(elapsed, duration), duration)
 
-    outcome = await run_excitation(vehicle, spec, progress=progress, timeout=args.timeout, note=_note)
+    try:
+        outcome = await run_excitation(vehicle, spec, progress=progress, timeout=args.timeout, note=_note)
+    finally:
+        bar.close()
     _note(f"excitation {outcome.result}")
     if not args.no_download:
         path, download = await download_and_save(vehicle, None, args.out)

@@ -1,18 +1,30 @@
-"""``gcs logs list | download [ID] [--out PATH] | erase``: the vehicle's on-board logs.
+"""``gcs logs list | download [ID] [--out PATH] [--no-verify] | erase``: the vehicle's on-board logs.
 
 A download is saved in the current directory (``sysid<N>-log<ID>.bin``) unless
-``--out`` names a directory or a file; the path is printed. The file is checked
-(size, repeated bytes, and the vehicle's CRC-32 when it reports one; see
-`gcs.services.log_files`).
+``--out`` names a directory or a file; the path is printed (stdout), the integrity
+check on stderr (size, repeated bytes, and the vehicle's CRC-32 when it reports one,
+unless ``--no-verify``; see `gcs.services.log_files`). A log number the vehicle does
+not have, or an ``--out`` that cannot be written, is bad input (`LogsInputError`,
+exit code 2), found before any byte is transferred. ``erase`` waits for the vehicle's
+answer (its STATUSTEXT, or an empty list when that was lost). Progress goes to stderr
+(`gcs.progress.ProgressBar`: a live bar on a terminal, a line every 10 % otherwise).
 """
 
 import datetime
+import os
+import re
 import sys
+from pathlib import Path
 
-from gcs.errors import GcsError
-from gcs.services.log_files import LogClient
+from gcs.errors import GcsError, OperationTimeout
+from gcs.progress import BYTES, ProgressBar
+from gcs.services.log_files import LogClient, LogNotFound
 
-__all__ = ["add_parser", "run", "download_and_save", "print_download", "LogsInputError"]
+__all__ = ["add_parser", "run", "download_and_save", "print_download", "check_out", "LogsInputError"]
+
+_ERASE_ANSWER = re.compile(r"^(Erased \d+ logs?|Log erase refused)", re.IGNORECASE)
+_ERASE_WAIT = 2.0   # s for the vehicle's STATUSTEXT after LOG_ERASE (it has no acknowledgement)
+_ERASE_TRIES = 3
 
 
 class LogsInputError(GcsError, ValueError):
@@ -50,29 +62,94 @@ async def run(args, vehicle):
             print(f"{e.id:>5} {e.size:>10} B  {when}", flush=True)
         return 0
     if args.action == "erase":
-        await vehicle.logs.erase()
-        print(f"erase requested on vehicle {vehicle.system_id}", flush=True)
+        print(await _erase(vehicle), flush=True)
         return 0
     log_id = None if args.log_id == "latest" else _log_number(args.log_id)
     path, download = await download_and_save(vehicle, log_id, args.out, verify=not args.no_verify)
-    print_download(path, download)
+    print_download(path, download, verified_asked=not args.no_verify)
     return 0
+
+
+async def _erase(vehicle):
+    """LOG_ERASE until the vehicle answers (or lists no logs); the line to print.
+
+    Raises
+    ------
+    GcsError
+        The vehicle refused (a log is being written: disarm first), or still lists logs.
+    """
+    for _ in range(_ERASE_TRIES):
+        since = vehicle.channel.now()
+        answers = []
+
+        def answered(state):
+            answers[:] = [t.text for t in state.status_texts if t.time >= since and _ERASE_ANSWER.match(t.text)]
+            return bool(answers)
+
+        await vehicle.logs.erase()
+        try:
+            await vehicle.wait_for(answered, _ERASE_WAIT, "the vehicle's answer to LOG_ERASE")
+        except OperationTimeout:
+            if not await vehicle.logs.list():  # the answer was lost, the erase was not
+                return f"vehicle {vehicle.system_id}: no logs left"
+            continue
+        if answers[0].lower().startswith("log erase refused"):
+            raise GcsError(f"vehicle {vehicle.system_id}: {answers[0]}")
+        return f"vehicle {vehicle.system_id}: {answers[0]}"
+    raise GcsError(f"vehicle {vehicle.system_id} did not erase its logs after {_ERASE_TRIES} LOG_ERASE")
+
+
+def check_out(out):
+    """Refuse an ``--out`` that cannot be written, before anything is downloaded.
+
+    Raises
+    ------
+    LogsInputError
+    """
+    if out is None:
+        return
+    target = Path(out)
+    if target.is_dir():
+        folder = target
+    elif target.exists():
+        folder = target.parent  # a file, replaced
+    else:
+        folder = next(p for p in target.parents if p.exists())  # "." or "/" at the latest
+        if not folder.is_dir():
+            raise LogsInputError(f"--out {out}: {folder} is a file, not a directory")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise LogsInputError(f"--out {out}: cannot write in {folder}")
 
 
 async def download_and_save(vehicle, log_id=None, out=None, verify=True, progress=None):
     """Download `log_id` (None: latest); returns (path, LogDownload).
 
-    ``progress(done, total)`` (bytes) defaults to lines on stderr.
+    ``progress(done, total)`` (bytes) defaults to a `ProgressBar` on stderr.
+
+    Raises
+    ------
+    LogsInputError
+        `out` cannot be written, or the vehicle has no log `log_id` (or none at all).
     """
-    download = await vehicle.logs.download(log_id, progress=progress or _progress(), verify=verify)
+    check_out(out)
+    try:
+        if progress is None:
+            with ProgressBar("download", BYTES) as bar:
+                download = await vehicle.logs.download(log_id, progress=bar, verify=verify)
+        else:
+            download = await vehicle.logs.download(log_id, progress=progress, verify=verify)
+    except LogNotFound as exc:  # raised by the listing, before any byte is transferred
+        raise LogsInputError(str(exc)) from None
     path = LogClient.save(download, out, vehicle.system_id)
     return path, download
 
 
-def print_download(path, download):
-    """The one-line summary and the saved path (on stdout)."""
+def print_download(path, download, verified_asked=True):
+    """The one-line summary with the integrity check (stderr) and the saved path (stdout)."""
     check = {True: "CRC-32 matches the vehicle's", None: "vehicle reported no CRC-32",
              False: "CRC-32 MISMATCH"}[download.verified]
+    if not verified_asked:
+        check = "not checked against the vehicle's CRC-32 (--no-verify)"
     print(f"log {download.log_id}: {download.size} bytes in {download.elapsed:.1f} s "
           f"({download.rate / 1000:.1f} kB/s, {download.requests} requests), crc32 "
           f"{download.crc32:08x}, {check}", file=sys.stderr, flush=True)
@@ -88,14 +165,3 @@ def _log_number(text):
         raise LogsInputError(f"log id must be 1 or more, got {value}")
     return value
 
-
-def _progress():
-    step = [-1]
-
-    def report(done, total):
-        tenth = done * 10 // total if total else 10
-        if tenth > step[0]:
-            step[0] = tenth
-            print(f"download: {done}/{total} bytes", file=sys.stderr, flush=True)
-
-    return report

@@ -12,7 +12,9 @@ Steps:
    refused before any link is opened);
 2. download the vehicle's parameters and show the differences, including staged
    entries beyond the file's order that the vehicle still holds from an earlier,
-   larger controller: those are written as 0 (the vehicle refuses stale entries);
+   larger controller: those are written as 0 (the vehicle refuses stale entries), and
+   so is a feed-forward ``<P>_FF`` the vehicle holds when the file has none (a 1-DOF
+   set after a 2-DOF one: the vehicle's checksum would include it);
 3. ask for confirmation (``--yes`` skips it; without a terminal ``--yes`` is required);
 4. set ``<P>_COMMIT`` to 0, then every staged value with per-parameter echo
    verification (`gcs.services.param`), then ``<P>_COMMIT`` to the file's CRC;
@@ -33,13 +35,14 @@ import re
 import struct
 import sys
 import zlib
+from dataclasses import dataclass
 
 from gcs.errors import FileFormatError, GcsError, OperationTimeout
 from gcs.files.param_file import read_param_file
 from gcs.services.param import diff_params
 
 __all__ = ["add_parser", "run_upload", "TuneInputError", "ControllerFile", "read_controller_file",
-           "controller_crc"]
+           "controller_crc", "UploadPlan", "plan_upload", "commit_upload"]
 
 MAX_ORDER = 9
 _REASON_WAIT = 1.0   # s to wait for the vehicle's STATUSTEXT after the commit
@@ -57,7 +60,7 @@ def controller_crc(values, prefix):
     """The checksum of a staged set (``gcs.synth.export.param_crc``'s definition).
 
     ``values`` maps names (with ``prefix``, e.g. ``"SSC_"``) to values; missing matrix
-    entries count as 0.
+    entries and a missing ``FF`` count as 0 (FF enters the checksum only when not 0).
     """
     n = int(values[prefix + "ORDER"])
     seq = [n, values[prefix + "DT"]]
@@ -65,6 +68,9 @@ def controller_crc(values, prefix):
     seq += [values.get(f"{prefix}B{i}", 0.0) for i in range(n)]
     seq += [values.get(f"{prefix}C{i}", 0.0) for i in range(n)]
     seq += [values.get(prefix + "D", 0.0), values[prefix + "UMIN"], values[prefix + "UMAX"]]
+    ff = values.get(prefix + "FF", 0.0)
+    if _f32(ff) != 0.0:
+        seq.append(ff)
     crc = zlib.crc32(b"".join(struct.pack("<f", float(v)) for v in seq)) & 0xFFFFFFFF
     return crc - (1 << 32) if crc >= (1 << 31) else crc
 
@@ -93,6 +99,11 @@ class ControllerFile:
     @property
     def active_name(self):
         return self.prefix + "ACTIVE"
+
+    @property
+    def ff_name(self):
+        """The feed-forward gain's name (optional in a file: absent means 0)."""
+        return self.prefix + "FF"
 
     def matrix_names(self, order=MAX_ORDER):
         p = self.prefix
@@ -186,7 +197,55 @@ def _fmt(value):
 async def run_upload(args, vehicle):
     """Execute ``gcs tune upload`` on a connected vehicle; returns the exit code."""
     cf = args.file
-    current = await vehicle.params.download(progress=_progress("download"))
+    plan = await plan_upload(vehicle, cf, progress=_progress("download"))
+    print(f"{cf.path}: {cf.prefix[:-1]} controller of order {cf.order}, CRC {cf.crc}; "
+          f"{len(plan.changes)} of {plan.compared} values differ on system {vehicle.system_id}")
+    for d in plan.diffs:
+        print(f"  {d.name:<16} vehicle={_fmt(d.right)} file={_fmt(d.left)}")
+    active = plan.active
+    print(f"  flying now: {cf.active_name}={active}" + (" (the default loop)" if active == 0 else ""))
+    if not args.yes and not _confirm(f"write {len(plan.changes)} values and commit CRC {cf.crc}?"):
+        raise TuneInputError("not confirmed: nothing was changed")
+    reported, texts = await commit_upload(vehicle, plan, progress=_progress("set"))
+    print(f"committed: {cf.active_name} = {reported}" + (f" ({texts[-1]})" if texts else ""))
+    return 0
+
+
+@dataclass
+class UploadPlan:
+    """What uploading a `ControllerFile` to one vehicle will write (`plan_upload`).
+
+    Attributes
+    ----------
+    file : ControllerFile
+    changes : dict
+        Name → value to write: the file's values that differ on the vehicle, and stale
+        entries of an earlier, larger controller as 0.
+    diffs : list of ParamDifference
+        ``left`` the value to write, ``right`` the vehicle's.
+    compared : int
+        How many values were compared.
+    active, commit : float
+        The vehicle's ``<P>ACTIVE`` and ``<P>COMMIT`` before the upload.
+    """
+
+    file: ControllerFile
+    changes: dict
+    diffs: list
+    compared: int
+    active: float
+    commit: float
+
+
+async def plan_upload(vehicle, cf, progress=None):
+    """Step 2 of the module docstring: download the parameters and diff them; an `UploadPlan`.
+
+    Raises
+    ------
+    GcsError
+        The vehicle has no such controller slot (or the download failed).
+    """
+    current = await vehicle.params.download(progress=progress)
     unknown = [n for n in list(cf.values) + [cf.commit_name, cf.active_name] if n not in current]
     if unknown:
         raise GcsError(f"system {vehicle.system_id} has no parameter(s) {', '.join(unknown[:5])}"
@@ -194,24 +253,35 @@ async def run_upload(args, vehicle):
                        f"{cf.prefix[:-1]} controller slot")
     wanted = {n: v for n, v in cf.values.items() if n != cf.commit_name}
     # stale entries of an earlier, larger controller: the vehicle refuses a set that holds them
-    for name in cf.matrix_names():
+    for name in cf.matrix_names() + [cf.ff_name]:
         if name not in wanted and name in current and current[name].value != 0:
             wanted[name] = 0.0
     have = {n: current[n].value for n in wanted}
     diffs = diff_params(wanted, have)
     changes = {d.name: wanted[d.name] for d in diffs}
-    print(f"{cf.path}: {cf.prefix[:-1]} controller of order {cf.order}, CRC {cf.crc}; "
-          f"{len(changes)} of {len(wanted)} values differ on system {vehicle.system_id}")
-    for d in diffs:
-        print(f"  {d.name:<16} vehicle={_fmt(d.right)} file={_fmt(d.left)}")
-    active = current[cf.active_name].value
-    print(f"  flying now: {cf.active_name}={active}" + (" (the default loop)" if active == 0 else ""))
-    if not args.yes and not _confirm(f"write {len(changes)} values and commit CRC {cf.crc}?"):
-        raise TuneInputError("not confirmed: nothing was changed")
+    return UploadPlan(cf, changes, diffs, len(wanted), current[cf.active_name].value,
+                      current[cf.commit_name].value)
+
+
+async def commit_upload(vehicle, plan, progress=None):
+    """Steps 4 and 5: write `plan`'s changes (echo-verified), commit, read ``<P>ACTIVE`` back.
+
+    Returns
+    -------
+    (reported, texts)
+        ``<P>ACTIVE`` as the vehicle reports it (the file's CRC) and its slot messages.
+
+    Raises
+    ------
+    GcsError
+        A set failed, or the vehicle refused the commit (its STATUSTEXT is the message);
+        the vehicle then keeps flying the controller it had.
+    """
+    cf = plan.file
     # a commit acts on a change of COMMIT: clear it so re-committing the same set acts too
-    if current[cf.commit_name].value != 0:
+    if plan.commit != 0:
         await vehicle.params.set(cf.commit_name, 0)
-    await vehicle.params.set_many(changes, progress=_progress("set"))
+    await vehicle.params.set_many(plan.changes, progress=progress)
     since = vehicle.channel.now()
     await vehicle.params.set(cf.commit_name, cf.crc)
     reported = (await vehicle.params.read(cf.active_name)).value
@@ -220,8 +290,7 @@ async def run_upload(args, vehicle):
         said = " / ".join(texts) if texts else "no reason given"
         raise GcsError(f"the vehicle did not commit the controller ({cf.active_name} = {reported}): "
                        f"{said}")
-    print(f"committed: {cf.active_name} = {reported}" + (f" ({texts[-1]})" if texts else ""))
-    return 0
+    return reported, texts
 
 
 async def _slot_texts(vehicle, since, tag):

@@ -52,6 +52,7 @@ __all__ = ["FlightController", "Severity", "SENSOR_BITS"]
 
 EKF_FAILSAFE_TIME = 2.0  # s of lost position in a position mode before the heli lands
 _TECS_MODES = frozenset({10, 11, 12, 15})  # plane modes whose height loop SID_AXIS 23 moves
+_ATTITUDE_AXES = frozenset(range(24, 29))  # plane SID_AXIS angle/rate inputs: not in MANUAL (0)
 
 
 class Severity:
@@ -159,11 +160,11 @@ class FlightController:
         self.failsafe.update(dt)
         self.avoidance.update(dt)
         injection = None
-        if self.vehicle_type == "plane" and self.sysid.active:
-            # The plane's excitation rides on whatever mode flies: set before, add after.
+        if self.vehicle_type == "plane":
+            # The plane's excitation rides on whatever mode flies: set before (height demand,
+            # attitude loops), add after (mixer); set every step, so a stop clears it.
             injection = self.sysid.update()
-            self.pilot.height_offset = injection.value if (
-                injection is not None and injection.level == "altitude") else 0.0
+            self.pilot.set_excitation(injection)
         if self.armed:
             self.mode.run(dt)
         else:
@@ -622,6 +623,9 @@ class FlightController:
                 and self.mode.mode_number not in _TECS_MODES:
             names = ", ".join(self.registry.modes[n].name for n in sorted(_TECS_MODES))
             problem = f"SID_AXIS 23 (altitude reference) needs a mode that flies TECS: {names}"
+        axis = int(self.params.get("SID_AXIS"))
+        if problem is None and axis in _ATTITUDE_AXES and self.mode.mode_number == 0:
+            problem = f"SID_AXIS {axis} (angle or rate input) needs the attitude loops: MANUAL flies none"
         if problem:
             self.log(Severity.WARNING, f"SystemID refused: {problem}")
             return CommandOutcome(Outcome.DENIED, f"SystemID: {problem}")

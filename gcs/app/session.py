@@ -22,11 +22,13 @@ from gcs.files.param_file import read_param_file, write_param_file
 from gcs.files.plan import Plan, write_plan
 from gcs.files.tlog import TlogWriter, iter_tlog_packets
 from gcs.files.wpl import write_wpl
+from gcs.ident.model_file import read_model
 from gcs.formation.geometry import ned_offset  # flat earth; re-exported for the widgets
 from gcs.link.codec import mavlink
 from gcs.link.url import parse_connection_string
 from gcs.logs_command import download_and_save
 from gcs.services.param import diff_params
+from gcs.tune_command import TuneInputError, commit_upload, plan_upload, read_controller_file
 
 __all__ = ["Session", "Report", "LogEntry", "VehicleView", "History", "Severity",
            "STALE_AFTER", "ned_offset", "in_flight", "system_status_name", "gps_fix_name"]
@@ -614,6 +616,44 @@ class Session:
         except OSError as exc:
             return self._report(False, f"cannot read parameters: {exc.strerror or exc}: {path}")
         return Report(True, f"read {len(values)} parameters from {path}", values)
+
+    def read_controller_file(self, path):
+        """Read and check a state-space controller file (``gcs synth``'s export, as
+        ``gcs tune upload`` does); the `Report` value is the `ControllerFile`."""
+        try:
+            cf = read_controller_file(path)
+        except TuneInputError as exc:
+            return self._report(False, f"cannot use the controller: {exc}")
+        return Report(True, f"{cf.prefix[:-1]} controller of order {cf.order}, CRC {cf.crc}", cf)
+
+    async def plan_controller(self, system_id, controller, progress=None):
+        """Download the vehicle's parameters and diff a `ControllerFile` against them
+        (`gcs.tune_command.plan_upload`); the `Report` value is the `UploadPlan`."""
+        return await self._run(system_id, "controller diff",
+                               lambda v: plan_upload(v, controller, progress=progress),
+                               lambda plan: f"{len(plan.changes)} of {plan.compared} controller "
+                                            f"values differ on vehicle {system_id}")
+
+    async def commit_controller(self, system_id, plan, progress=None):
+        """Stage `plan`'s values, commit the CRC and read ``<P>ACTIVE`` back, as
+        ``gcs tune upload`` does (`gcs.tune_command.commit_upload`); not ok when the vehicle
+        refuses (its STATUSTEXT is in the text). The value is ``(reported, texts)``."""
+        cf = plan.file
+
+        def done(value):
+            reported, texts = value
+            return (f"committed: {cf.active_name} = {reported}"
+                    + (f" ({texts[-1]})" if texts else ""))
+        return await self._run(system_id, "controller upload",
+                               lambda v: commit_upload(v, plan, progress=progress), done)
+
+    def read_model_file(self, path):
+        """Read an identified-model file (``gcs ident --out``); the value is the `ModelFile`."""
+        try:
+            model = read_model(path)
+        except FileFormatError as exc:
+            return self._report(False, f"cannot read the model: {exc}")
+        return Report(True, f"read the model {path}", model)
 
     def save_params(self, system_id, path):
         """Write the vehicle's cached parameters to a .param file."""

@@ -5,8 +5,10 @@ under the field; nothing is sent to a vehicle until every field of a form passes
 """
 
 import math
+import os
 import re
 from dataclasses import replace
+from pathlib import Path
 
 from gcs.excitation import ExcitationSpec, ExcitationSpecError
 from gcs.link.codec import mavlink
@@ -16,7 +18,7 @@ from gcs.services.param import (ParamEncoding, ParamValueError, encode_param_val
 
 __all__ = ["InputError", "parse_number", "parse_int", "parse_go_to", "parse_mission_fields",
            "parse_param_value", "MISSION_FIELDS", "command_number", "frame_number",
-           "parse_excitation", "EXCITATION_FORM_FIELDS"]
+           "parse_excitation", "EXCITATION_FORM_FIELDS", "parse_output_path"]
 
 # editable fields of a mission item, in form order
 MISSION_FIELDS = ("command", "frame", "param1", "param2", "param3", "param4", "x", "y", "z")
@@ -91,6 +93,31 @@ def parse_go_to(text):
     lon = parse_number(parts[1], "longitude", -180.0, 180.0)
     alt = parse_number(parts[2], "altitude", -100.0, 10000.0)
     return lat, lon, alt
+
+
+def parse_output_path(text, field):
+    """Where to save a download: None (blank: the current directory) or a `Path`.
+
+    The path may be a directory or a file, and may not exist yet (the savers create
+    missing directories), but what it would be written into must be a directory this
+    process can write: checked before anything is transferred.
+
+    Raises
+    ------
+    InputError
+    """
+    raw = (text or "").strip()
+    if not raw:
+        return None
+    path = Path(raw).expanduser()
+    base = path if path.is_dir() else path.parent
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise InputError(field, f"{base} is not a directory")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise InputError(field, f"cannot write in {base}")
+    return path
 
 
 def command_number(text):

@@ -1,6 +1,6 @@
 """Controller synthesis from identified models: weights, H∞ / H2 / mixed H2/H∞ (LMI),
-preview LQR, PID loop shaping, reduction and discretisation, a verification gate and
-``.param`` export. Pure numerics over python-control LTI objects; no MAVLink.
+preview LQR, PID loop shaping, reduction and discretisation, the reference-rate
+feed-forward of a 2-DOF loop, a verification gate and ``.param`` export. Pure numerics over python-control LTI objects; no MAVLink.
 
 Sign convention throughout: e = r − y, u = K e (python-control's mixsyn convention;
 ``control.feedback(P*K, 1)`` is the closed loop).
@@ -19,6 +19,7 @@ from .pid import (CascadeStage, PIDGains, design_cascade, helicopter_cascade,
                   pid_at_crossover, plane_pitch_altitude_cascade)
 from .reduce import ReductionResult, reduce_controller
 from .discretize import check_sampling, discretize_controller, discretize_plant
+from .feedforward import effort_limited_share, rate_feedforward, reference_step, velocity_gain
 from .gate import Check, GateReport, GateSpec, verify_design
 from .export import controller_params, export_controller, export_pid, param_crc
 
@@ -35,6 +36,7 @@ __all__ = [
     "plane_pitch_altitude_cascade",
     "ReductionResult", "reduce_controller",
     "discretize_controller", "discretize_plant", "check_sampling",
+    "velocity_gain", "rate_feedforward", "reference_step", "effort_limited_share",
     "Check", "GateSpec", "GateReport", "verify_design",
     "controller_params", "export_controller", "export_pid", "param_crc",
 ]

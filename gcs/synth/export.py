@@ -12,12 +12,15 @@ SSC_Bi             B[i, 0]
 SSC_Ci             C[0, i]
 SSC_D              D[0, 0]
 SSC_UMIN/UMAX      output saturation (plant input units)
+SSC_FF             reference-rate feed-forward (2-DOF; only when given: plane
+                   altitude slot, rad of pitch demand per m/s of reference climb rate)
 SSC_CRC            checksum (INT32), below
 =================  ===========================================================
 
 Checksum: CRC-32 (zlib/IEEE 802.3 polynomial, as `zlib.crc32`) of the little-endian
 IEEE-754 float32 bytes of, in this order, ORDER, DT, A row-major, B, C, D, UMIN, UMAX
-(each value first rounded to float32, which is what the vehicle stores), taken as an
+and, only when it is not 0, FF (so a set without feed-forward keeps the checksum it
+always had) (each value first rounded to float32, which is what the vehicle stores), taken as an
 unsigned 32-bit integer and written as the signed two's-complement INT32 (the vehicle
 reinterprets the parameter as MAV_PARAM_TYPE_INT32). The autopilot recomputes it from
 the values it holds and refuses the set on a mismatch. Names are ≤ 16 characters.
@@ -44,17 +47,21 @@ def _f32(x):
     return struct.unpack("<f", struct.pack("<f", float(x)))[0]
 
 
-def param_crc(order, dt, A, B, C, D, umin, umax):
+def param_crc(order, dt, A, B, C, D, umin, umax, ff=0.0):
     """SSC_CRC as defined in the module docstring (signed INT32)."""
     values = [order, dt] + list(np.ravel(A)) + list(np.ravel(B)) + list(np.ravel(C)) + \
-        list(np.ravel(D)) + [umin, umax]
+        list(np.ravel(D)) + [umin, umax] + ([ff] if _f32(ff) != 0.0 else [])
     data = b"".join(struct.pack("<f", float(v)) for v in values)
     crc = zlib.crc32(data) & 0xFFFFFFFF
     return crc - (1 << 32) if crc >= (1 << 31) else crc
 
 
-def controller_params(Kd, umin, umax, prefix="SSC"):
-    """Name → value dict for a discrete SISO state-space controller (values float32-rounded)."""
+def controller_params(Kd, umin, umax, prefix="SSC", ff=None):
+    """Name → value dict for a discrete SISO state-space controller (values float32-rounded).
+
+    ``ff``: the reference-rate feed-forward gain of a 2-DOF set (``<prefix>_FF``; None
+    writes no FF, for a slot without one).
+    """
     if not isinstance(Kd, (ct.StateSpace, ct.TransferFunction)):
         raise SynthesisError("the controller must be a python-control LTI object")
     if not ct.isdtime(Kd, strict=True):
@@ -68,6 +75,8 @@ def controller_params(Kd, umin, umax, prefix="SSC"):
                              "single-digit indices)")
     if not (np.isfinite(umin) and np.isfinite(umax) and umin < umax):
         raise SynthesisError(f"need finite UMIN < UMAX, got {umin}, {umax}")
+    if ff is not None and not np.isfinite(ff):
+        raise SynthesisError(f"feed-forward gain {ff!r} is not finite")
     if not re.fullmatch(r"[A-Z][A-Z0-9]{0,7}", prefix):
         raise SynthesisError(f"bad prefix {prefix!r} (upper-case letters/digits, <= 8 chars)")
     mats = [Kd.A, Kd.B, Kd.C, Kd.D]
@@ -86,7 +95,9 @@ def controller_params(Kd, umin, umax, prefix="SSC"):
     params[f"{prefix}_D"] = float(D[0, 0])
     params[f"{prefix}_UMIN"] = _f32(umin)
     params[f"{prefix}_UMAX"] = _f32(umax)
-    params[f"{prefix}_CRC"] = param_crc(n, dt, A, B, C, D, umin, umax)
+    if ff is not None:
+        params[f"{prefix}_FF"] = _f32(ff)
+    params[f"{prefix}_CRC"] = param_crc(n, dt, A, B, C, D, umin, umax, 0.0 if ff is None else ff)
     return params
 
 
@@ -117,8 +128,10 @@ def _refuse_unless_passed(report):
     report.raise_if_failed()
 
 
-def export_controller(path, Kd, report, umin, umax, prefix="SSC"):
+def export_controller(path, Kd, report, umin, umax, prefix="SSC", ff=None):
     """Write a verified discrete controller as a ``.param`` file; returns the dict written.
+
+    ``ff``: the 2-DOF set's feed-forward gain (the gate's ``GateSpec.feedforward`` checks).
 
     Raises
     ------
@@ -126,7 +139,7 @@ def export_controller(path, Kd, report, umin, umax, prefix="SSC"):
         (`GateFailure`) if ``report`` failed; nothing is written.
     """
     _refuse_unless_passed(report)
-    params = controller_params(Kd, umin, umax, prefix)
+    params = controller_params(Kd, umin, umax, prefix, ff)
     text = format_params(params)
     Path(path).write_text(text, encoding="utf-8")
     return params

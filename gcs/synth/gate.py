@@ -6,7 +6,10 @@ controller, poles in the requested region, gain and phase margins, Franchek's
 max_ω(|W1 S| + |W2 T|) < 1 (evaluated on a dense grid — it is a bound on a sum, not an
 H∞ norm), ‖Ŵ2 T‖∞ < 1 (robust stability), peak |u| for a step of h̄ through G_R ≤ κ,
 no nearly cancelled lightly damped plant pole, |pole|·dt of the controller, and an
-optional nonlinear-simulation hook supplied by the caller.
+optional nonlinear-simulation hook supplied by the caller. With a reference-rate
+feed-forward (``GateSpec.feedforward``, the 2-DOF law ``u = K e + F ṙ``) the step
+checks are repeated for that law (``ff_peak_control``, ``ff_peak_error``) and the
+hook is given the gain, so the law exported is the law checked.
 """
 
 from dataclasses import dataclass, field
@@ -16,7 +19,8 @@ import control as ct
 
 from ._lti import damping, freqresp_mag, frequency_grid, hinf_norm, loop_functions
 from .discretize import discretize_controller, discretize_plant
-from .errors import GateFailure
+from .errors import GateFailure, SynthesisError
+from .feedforward import reference_step
 from .weights import minimum_phase
 
 __all__ = ["Check", "GateSpec", "GateReport", "verify_design"]
@@ -67,7 +71,12 @@ class GateSpec:
     step_time : float, optional
         Simulation length of the step check (default 20 / crossover).
     nonlinear_check : callable, optional
-        ``f(controller_continuous, controller_discrete) -> bool | (value, limit, passed)``.
+        ``f(controller_continuous, controller_discrete) -> bool | (value, limit, passed) |
+        Check``; called ``f(..., feedforward)`` when ``feedforward`` is set.
+    feedforward : float, optional
+        Gain F of a reference-rate feed-forward (u = K e + F ṙ, ṙ the rate of the
+        reference shaped by G_R), in the plant's units: the step checks are repeated
+        with it (needs G_R).
     """
 
     gain_margin_min: float = 2.0
@@ -87,6 +96,7 @@ class GateSpec:
     pole_dt_max: float = 1.0
     step_time: float = None
     nonlinear_check: object = None
+    feedforward: float = None
 
 
 @dataclass
@@ -223,21 +233,26 @@ def verify_design(plant, controller, spec, reduced=None):
                          bool(pmr >= spec.phase_margin_min), "deg", ">="))
         out.append(Check("reduced_gain_margin", gmr, spec.gain_margin_min,
                          gmr >= spec.gain_margin_min, "factor", ">="))
+    ff = spec.feedforward
+    if ff is not None and not np.isfinite(ff):
+        raise SynthesisError(f"GateSpec.feedforward {ff!r} is not finite")
+    if ff is not None and spec.G_R is None:
+        raise SynthesisError("GateSpec.feedforward needs G_R (the reference's rate comes from it)")
     if spec.kappa is not None and spec.hbar is not None:
-        GR = ct.ss(spec.G_R) if spec.G_R is not None else ct.ss([], [], [], [[1.0]])
         tend = spec.step_time or (20.0 / max(wc if np.isfinite(wc) and wc > 0 else 0.1, 1e-3))
         t = np.linspace(0.0, tend, 20001)
+        laws = [("", 0.0, "")] + ([("ff_", ff, f" with the rate feed-forward F = {ff:.4g} (2-DOF)")]
+                                  if ff is not None else [])
         for label, Kx in controllers:
-            lfx = loop_functions(P, Kx)
-            u = np.asarray(ct.step_response(ct.series(GR, lfx["KS"]), t).outputs).ravel() * spec.hbar
-            peak = float(np.max(np.abs(u)))
-            out.append(Check(f"{label}peak_control", peak, spec.kappa, peak <= spec.kappa,
-                             f"max |u| for a step of {spec.hbar:g} through G_R over {tend:.3g} s"))
-            if spec.delta is not None:
-                e = np.asarray(ct.step_response(ct.series(GR, lfx["S"]), t).outputs).ravel() * spec.hbar
-                emax = float(np.max(np.abs(e)))
-                out.append(Check(f"{label}peak_error", emax, spec.delta, emax <= spec.delta,
-                                 "max |e| for the same step"))
+            for tag, gain, how in laws:
+                u, e = reference_step(P, Kx, spec.G_R, spec.hbar, t, gain)
+                peak = float(np.max(np.abs(u)))
+                out.append(Check(f"{label}{tag}peak_control", peak, spec.kappa, peak <= spec.kappa,
+                                 f"max |u| for a step of {spec.hbar:g} through G_R over {tend:.3g} s{how}"))
+                if spec.delta is not None:
+                    emax = float(np.max(np.abs(e)))
+                    out.append(Check(f"{label}{tag}peak_error", emax, spec.delta, emax <= spec.delta,
+                                     f"max |e| for the same step{how}"))
     # lightly damped plant poles nearly cancelled by controller zeros
     pp = ct.poles(P)
     zeta, wn = damping(pp)
@@ -252,7 +267,8 @@ def verify_design(plant, controller, spec, reduced=None):
     out.append(Check("no_cancellation", worst, spec.cancel_tol, worst > spec.cancel_tol, detail, ">"))
     if spec.nonlinear_check is not None:
         Kd = discretize_controller(K, spec.dt, prewarp) if spec.dt else None
-        res = spec.nonlinear_check(ct.ss(reduced) if reduced is not None else K, Kd)
+        args = (ct.ss(reduced) if reduced is not None else K, Kd) + ((ff,) if ff is not None else ())
+        res = spec.nonlinear_check(*args)
         if isinstance(res, Check):
             out.append(res)
         elif isinstance(res, tuple):

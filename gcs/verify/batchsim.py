@@ -9,8 +9,9 @@ own parameter set, gust and measurement-noise realisation. Per 100 Hz control pe
    wind, the longitudinal acceleration for TECS's speed filter) — an ideal estimator —
    except the height, which every controller reads through the scenario's measurement
    noise;
-2. the controller under test gives the pitch demand and TECS's autothrottle the
-   throttle (the default loop: TECS both);
+2. the controller under test gives the pitch demand (from the measured height, the
+   reference and, for a 2-DOF ``SSC_*`` law, the reference's climb rate) and TECS's
+   autothrottle the throttle (the default loop: TECS both);
 3. the emulator's attitude loops (vectorised, :mod:`gcs.verify.loops`) hold the wings
    level and fly the pitch demand;
 4. four physics steps, with the gust evaluated at each.
@@ -240,8 +241,10 @@ def simulate(setup: SimSetup, controller, draws: RunDraws, trace: Sequence[int] 
               for i in trace if 0 <= i < n}
     v_prev = None
     h_meas = sig["h"] + noise_at(0)
-    _, shaped0 = ref.at(coord(sig, 0.0))
-    runtime.start(sig, h_meas, trim_pitch, trim_throttle, shaped0 - h_meas)
+    c0 = coord(sig, 0.0)
+    _, shaped0 = ref.at(c0)
+    # the along-track speed reads a route's slope as a climb rate (the track runs north)
+    runtime.start(sig, h_meas, trim_pitch, trim_throttle, shaped0 - h_meas, ref.climb_rate(c0, sig["vn"]))
     p_lo, p_hi = runtime.limits[0] + 1e-6, runtime.limits[1] - 1e-6
     for k in range(steps):
         t = k * dt
@@ -253,7 +256,8 @@ def simulate(setup: SimSetup, controller, draws: RunDraws, trace: Sequence[int] 
         accel_x = sig["r00"] * a[0] + sig["r10"] * a[1] + sig["r20"] * a[2]
         c = coord(sig, t)
         demand, shaped = ref.at(c)
-        pitch_dem, throttle = runtime.step(k, sig, h_meas, accel_x, demand, shaped, c, dt)
+        pitch_dem, throttle = runtime.step(k, sig, h_meas, accel_x, demand, shaped, c, dt,
+                                           ref.climb_rate(c, sig["vn"]))
         de, da, dr = attitude.update(sig, np.zeros(n), pitch_dem, dt)
         # figures at the state of this control instant
         e = shaped - sig["h"]

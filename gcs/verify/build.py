@@ -51,7 +51,9 @@ def build_setup(scenario: Scenario, disturbance: bool = True, preview_room: floa
         reference = staircase_reference(scenario.duration, dt, altitude, ref_spec.levels, ref_spec.start,
                                         ref_spec.hold, loops.tecs, extra=preview_room)
         if ref_spec.shaping == "none":
-            reference = dataclasses.replace(reference, shaped=reference.demand.copy())
+            # an unshaped step has no finite climb rate: nothing to feed forward
+            reference = dataclasses.replace(reference, shaped=reference.demand.copy(),
+                                            rate=np.zeros(reference.demand.size))
     else:
         terrain, trajectory, spec = route_from(scenario)
         floor = spec.clearance_m

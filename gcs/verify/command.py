@@ -1,11 +1,12 @@
 """``gcs bench paper`` and ``gcs bench montecarlo``: the seed paper's benchmark from the shell.
 
 ``gcs bench paper [--scenario NAME|FILE] [--out DIR] [--redesign] [--design FILE]`` flies
-the default loop, the mixed H2/H∞ controller and the preview controllers on identical
-runs with and without disturbance, prints the table and the acceptance claims, and
-writes the plots. ``gcs bench montecarlo [--scenario ...] [--runs N] [--controller
-robust|default|preview] [--dask] [--scheduler tcp://...]`` runs a seeded campaign and
-prints the percentiles (and the clearance claim on a terrain route).
+the default loop, the mixed H2/H∞ controller (1-DOF on the height error, and 2-DOF with
+the climb-rate feed-forward) and the preview controllers on identical runs with and
+without disturbance, prints the table and the acceptance claims, and writes the plots.
+``gcs bench montecarlo [--scenario ...] [--runs N] [--controller
+robust|robust-2dof|default|preview] [--dask] [--scheduler tcp://...]`` runs a seeded
+campaign and prints the percentiles (and the clearance claim on a terrain route).
 
 Wire-up (``gcs/cli.py``): ``add_parser(subparsers)`` and ``run(args)``. Exit codes follow
 ``gcs``: 0 done (whatever the numbers), 2 bad input (scenario, design file, options).
@@ -34,7 +35,8 @@ def add_parser(subparsers):
     _common(mc)
     mc.add_argument("--runs", type=int, default=None, help="realisations (default: the scenario's)")
     mc.add_argument("--seed", type=int, default=None, help="campaign seed (default: the scenario's)")
-    mc.add_argument("--controller", choices=("robust", "default", "preview"), default="robust")
+    mc.add_argument("--controller", choices=("robust", "robust-2dof", "default", "preview"),
+                    default="robust")
     mc.add_argument("--chunk", type=int, default=125, help="runs per batch / Dask task")
     mc.add_argument("--dask", action="store_true", help="run the chunks on a Dask LocalCluster")
     mc.add_argument("--workers", type=int, default=2, help="LocalCluster workers")
@@ -69,7 +71,8 @@ def _scenario(args):
 
 
 def controllers_for(args, scenario):
-    """(default, robust, preview Np 600, preview tuned, preview + Kalman) and the design record."""
+    """(default, robust, robust 2-DOF, preview Np 600, preview tuned, preview + Kalman) and the
+    design record."""
     from .controllers import DefaultLoop
     from .design import paper_controllers
 
@@ -108,7 +111,8 @@ def montecarlo(args) -> dict:
 
     scenario = _scenario(args)
     ctrls, _design = controllers_for(args, scenario)
-    ctrl = {"default": ctrls[0], "robust": ctrls[1], "preview": ctrls[2]}[args.controller]
+    ctrl = {"default": ctrls[0], "robust": ctrls[1], "robust-2dof": ctrls[2],
+            "preview": ctrls[3]}[args.controller]
     runs = args.runs if args.runs is not None else scenario.monte_carlo.runs
     campaign = Campaign(scenario, ctrl, runs, seed=args.seed)
     if args.dask or args.scheduler:

@@ -6,8 +6,9 @@ same TECS autothrottle (airspeed held separately, as in the seed paper):
 * :class:`DefaultLoop` — the emulator's own loop: TECS flies pitch and throttle for the
   height demand (it shapes the demand itself);
 * :class:`StateSpaceController` — a discrete SISO controller in the ``SSC_*`` slot's
-  form (height error m → pitch demand rad; output clamped, conditional integration,
-  bumpless start), e.g. the mixed H2/H∞ design;
+  form (height error m → pitch demand rad, plus ``ff`` times the reference's climb
+  rate — ``SSC_FF``, the 2-DOF feed-forward; output clamped, conditional
+  integration, bumpless start), e.g. the mixed H2/H∞ design;
 * :class:`PreviewController` — the preview LQR (``gcs.synth.preview``) on the identified
   pitch-demand → height model with the feed-forward of the next ``horizon`` reference
   samples. Its state is either measured (``state="measured"``: the model realised in
@@ -60,8 +61,10 @@ class DefaultLoop:
 
 @dataclass(frozen=True)
 class StateSpaceController:
-    """``x⁺ = A x + B e``, ``u = C x + D e`` at ``dt``; e height error (m), u pitch demand (rad).
+    """``x⁺ = A x + B e``, ``u = C x + D e + ff·v`` at ``dt``; e height error (m), v the
+    reference's climb rate (m/s), u pitch demand (rad).
 
+    ``ff`` (rad per m/s, ``SSC_FF``; 0: error feedback only) is the 2-DOF feed-forward;
     ``plant_num``/``plant_den`` (continuous, pitch demand rad → height m) record the plant
     it was designed for; ``airframe``, ``loop``, ``airspeed`` what it was designed to fly.
     """
@@ -79,6 +82,7 @@ class StateSpaceController:
     airspeed: float = 25.0
     plant_num: tuple = ()
     plant_den: tuple = ()
+    ff: float = 0.0
     kind: str = "statespace"
     info: dict = field(default_factory=dict, compare=False)
 
@@ -167,6 +171,7 @@ def check_controller(ctrl, airframe: str, control_dt: float, airspeed: float,
         _require(C.reshape(-1).size == n, name, f"C has {C.size} entries for order {n}")
         _require(all(np.all(np.isfinite(m)) for m in (A, B, C)) and math.isfinite(ctrl.D), name,
                  "matrices must be finite")
+        _require(math.isfinite(ctrl.ff), name, f"feed-forward gain {ctrl.ff!r} must be finite")
         if n:
             radius = float(np.max(np.abs(np.linalg.eigvals(A.reshape(n, n)))))
             _require(radius < 1.0, name, f"unstable controller (max |eig(A)| = {radius:.4g})")
@@ -219,11 +224,11 @@ class _DefaultRuntime:
         self.airspeed = loops.airspeed_cruise
         self.limits = (math.radians(loops.tecs.pitch_min), math.radians(loops.tecs.pitch_max))
 
-    def start(self, sig, h_meas, trim_pitch, trim_throttle, error0):
+    def start(self, sig, h_meas, trim_pitch, trim_throttle, error0, rate0):
         # from the true height: the estimate an engaged loop starts from is not one noisy sample
         self.tecs.initialise(sig, trim_throttle)
 
-    def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt):
+    def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt, rate):
         return self.tecs.step(dict(sig, h=h_meas), accel_x, demand, self.airspeed, dt)
 
 
@@ -250,6 +255,7 @@ class _StateSpaceRuntime:
         self.B = np.asarray(ctrl.B, float).reshape(n_ord)
         self.C = np.asarray(ctrl.C, float).reshape(n_ord)
         self.D = float(ctrl.D)
+        self.ff = float(ctrl.ff)
         self.every = max(1, int(round(ctrl.dt / dt)))
         self.throttle_loop = _Autothrottle(n, loops)
         self.lo = max(self.throttle_loop.lo, ctrl.umin)
@@ -257,8 +263,8 @@ class _StateSpaceRuntime:
         self.limits = (self.lo, self.hi)
         self.x = np.zeros((n, n_ord))
         self.output = np.zeros(n)
-        # bumpless start (StateSpaceLoop.initialise): of the states giving C x + D e = u, the
-        # closest to equilibrium; linear in (e, u), so two solves serve every vehicle
+        # bumpless start (StateSpaceLoop.initialise): of the states giving C x + D e + ff v = u,
+        # the closest to equilibrium; linear in (e, u − ff v), so two solves serve every vehicle
         if n_ord:
             M = np.eye(n_ord) - self.A
             kkt = np.zeros((n_ord + 1, n_ord + 1))
@@ -269,18 +275,20 @@ class _StateSpaceRuntime:
             sol_u = np.linalg.lstsq(kkt, np.concatenate([np.zeros(n_ord), [1.0]]), rcond=None)[0]
             self._init_e, self._init_u = sol_e[:n_ord], sol_u[:n_ord]
 
-    def start(self, sig, h_meas, trim_pitch, trim_throttle, error0):
+    def start(self, sig, h_meas, trim_pitch, trim_throttle, error0, rate0):
         self.throttle_loop.start(sig, trim_throttle)
         if self.n_ord:
-            self.x = (error0[:, None] * self._init_e[None, :] + trim_pitch[:, None] * self._init_u[None, :])
+            target = trim_pitch - self.ff * rate0
+            self.x = (error0[:, None] * self._init_e[None, :] + target[:, None] * self._init_u[None, :])
         self.output = clip(trim_pitch, self.lo, self.hi)
 
-    def pitch(self, k, e):
+    def pitch(self, k, e, rate=0.0):
         if k % self.every:
             return self.output                       # held between controller samples
         lo, hi = self.lo, self.hi
         C, D = self.C, self.D
-        u_raw = D * e
+        feed = self.ff * rate                        # the 2-DOF term (SSC_FF · climb-rate reference)
+        u_raw = D * e + feed
         for j in range(self.n_ord):
             u_raw = u_raw + C[j] * self.x[:, j]
         u = clip(u_raw, lo, hi)
@@ -288,7 +296,7 @@ class _StateSpaceRuntime:
             nxt = _mv(self.A, self.x) + e[:, None] * self.B[None, :]
             sat = u != u_raw
             if np.any(sat):
-                ahead = D * e
+                ahead = D * e + feed
                 for j in range(self.n_ord):
                     ahead = ahead + C[j] * nxt[:, j]
                 # conditional integration: skip an update that drives the output deeper in
@@ -298,8 +306,8 @@ class _StateSpaceRuntime:
         self.output = u
         return u
 
-    def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt):
-        pitch = self.pitch(k, shaped - h_meas)
+    def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt, rate):
+        pitch = self.pitch(k, shaped - h_meas, rate)
         return pitch, self.throttle_loop.throttle(sig, accel_x, dt)
 
 
@@ -335,7 +343,7 @@ class _PreviewRuntime:
         self._k2sum = float(np.sum(K2))
         self._ff = reference.preview_sum(K2, stride)
 
-    def start(self, sig, h_meas, trim_pitch, trim_throttle, error0):
+    def start(self, sig, h_meas, trim_pitch, trim_throttle, error0, rate0):
         self.throttle_loop.start(sig, trim_throttle)
         self.h0 = h_meas.copy()              # linearisation point: the height at engagement
         self.trim = np.asarray(trim_pitch, float).copy()
@@ -360,5 +368,5 @@ class _PreviewRuntime:
         self.z = _mv(self.Aa, self.z) + applied[:, None] * self.Ba[None, :]
         return pitch
 
-    def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt):
+    def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt, rate):
         return self.pitch(k, h_meas, coord, sig["climb"]), self.throttle_loop.throttle(sig, accel_x, dt)

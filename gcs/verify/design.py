@@ -14,12 +14,16 @@
    error in the band and a 0.1 s lag beyond;
 3. :func:`synthesise`: Franchek weights, H∞ (mixsyn) for γ, then the mixed H2/H∞ LMI
    design with a pole region, reduction, the verification gate and Tustin at 100 Hz;
+   with ``feedforward=True`` also the 2-DOF climb-rate feed-forward ``SSC_FF``: the
+   inverse of the model's velocity gain (``gcs.synth.feedforward``), the share of it
+   the effort limit κ leaves for a step of h̄ through G_R, gated with the law
+   (``ff_peak_*``) and flown on the nonlinear plane (the gate's ``nonlinear`` check);
    :func:`preview_design`: the preview LQR on the same identified model (integrator
    restored) with a Kalman filter on the measured height.
 
-:func:`paper_controllers` returns the three controllers of the seed paper's comparison,
+:func:`paper_controllers` returns the controllers of the seed paper's comparison,
 from the cached design file (``data/paper_design.json``) or designed afresh
-(``redo=True``, a few seconds); :func:`write_design` writes that file.
+(``redo=True``, about half a minute); :func:`write_design` writes that file.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ __all__ = ["DT", "K_ID", "BAND", "EPS", "Design", "DESIGN", "PAPER_DESIGN", "ide
            "controller_file", "identify", "frequency_response", "synthesise", "chirp", "sweep_batch",
            "robust_controller", "integrator_model", "height_rate_model", "design_paper", "with_design",
            "preview_design", "paper_controllers", "write_design", "read_design", "DESIGN_FILE",
-           "PaperDesign"]
+           "PaperDesign", "ROBUST_NAME", "ROBUST_2DOF_NAME"]
 
 DT = 0.01
 K_ID = 0.02          # rad of pitch demand per m of height error: the identification loop
@@ -154,12 +158,19 @@ def _w3(design):
     return design.w3 * ct.tf([1.0 / a, 1.0], [1.0 / (design.w3_rise * a), 1.0])
 
 
-def synthesise(P0, W2hat, design=DESIGN):
-    """Mixed H2/H∞ altitude controller; returns (discrete controller in m → rad, GateReport, info)."""
+def synthesise(P0, W2hat, design=DESIGN, feedforward=False):
+    """Mixed H2/H∞ altitude controller; returns (discrete controller in m → rad, GateReport, info).
+
+    ``feedforward``: also design the climb-rate feed-forward (rad per m/s; ``info``
+    holds it as ``feedforward``, with ``feedforward_inverse`` 1/velocity gain and
+    ``feedforward_share`` the part κ allows) and gate the 2-DOF law with it, on the
+    linear step and on the nonlinear plane. Without it ``info["feedforward"]`` is 0.
+    """
     import control as ct
 
-    from gcs.synth import (GateSpec, discretize_controller, franchek_weights, hinf_mixsyn,
-                           mixed_synthesis, parse_region, reduce_controller, verify_design)
+    from gcs.synth import (GateSpec, discretize_controller, effort_limited_share, franchek_weights,
+                           hinf_mixsyn, mixed_synthesis, parse_region, rate_feedforward,
+                           reduce_controller, verify_design)
     from gcs.synth._lti import freqresp_mag
     from gcs.synth.gate import loop_functions
 
@@ -181,17 +192,69 @@ def synthesise(P0, W2hat, design=DESIGN):
     # not passed and the sum is reported in `info` instead
     spec = GateSpec(dt=DT, region=region, W2hat=W2hat, G_R=G_R, kappa=design.kappa, hbar=hbar,
                     delta=delta)
+    K = red.controller * lam        # u = K e with e in metres
+    _gm, _pm, _sm, _wg, wc, _ws = ct.stability_margins(ct.series(ct.ss(K), ct.ss(P0)))
+    prewarp = float(wc) if np.isfinite(wc) and 0 < wc < np.pi / DT else None
+    Kd = discretize_controller(K, DT, prewarp)
+    ff = dict(feedforward=0.0)
+    if feedforward:
+        # the static inverse of the model's velocity gain (its integrator is the −EPS stand-in),
+        # then the share of it a step of hbar through G_R leaves within kappa, for the full and
+        # the reduced controller, on the gate's own time grid; in design units u per (m·lam)/s
+        inverse = rate_feedforward(P0, integrator=EPS)
+        wc_full = ct.stability_margins(ct.series(ct.ss(mres.controller), ct.ss(Ps)))[4]
+        t = np.linspace(0.0, 20.0 / max(wc_full if np.isfinite(wc_full) and wc_full > 0 else 0.1, 1e-3),
+                        20001)
+        share = min(effort_limited_share(Ps, Kx, inverse / lam, G_R, hbar, design.kappa, t)
+                    for Kx in (mres.controller, red.controller))
+        ff = dict(feedforward=share * inverse, feedforward_inverse=inverse, feedforward_share=share)
+        spec.feedforward = share * inverse / lam
+        spec.nonlinear_check = _nonlinear_step_check(P0, lam, prewarp, design)
     report = verify_design(Ps, mres.controller, spec, reduced=red.controller)
     lf = loop_functions(ct.ss(Ps), red.controller)
     omega = np.geomspace(1e-3, 1e3, 4000)
     franchek = float(np.max(freqresp_mag(ct.series(lf["S"], ct.ss(fw.W1)), omega)
                             + freqresp_mag(ct.series(lf["T"], ct.ss(fw.W2)), omega)))
-    K = red.controller * lam        # u = K e with e in metres
-    _gm, _pm, _sm, _wg, wc, _ws = ct.stability_margins(ct.series(ct.ss(K), ct.ss(P0)))
-    Kd = discretize_controller(K, DT, float(wc) if np.isfinite(wc) and 0 < wc < np.pi / DT else None)
     info = dict(gamma_opt=hres.gamma_opt, gamma=hres.gamma, hinf=mres.hinf_norm, h2=mres.h2_norm,
-                order=red.order, crossover=float(wc), franchek_sum=franchek)
+                order=red.order, crossover=float(wc), franchek_sum=franchek, **ff)
     return Kd, report, info
+
+
+def _nonlinear_step_check(P0, lam, prewarp, design, hold=30.0):
+    """The gate's nonlinear hook: the exported 2-DOF law on the full nonlinear plane.
+
+    A step of h̄ up and back down (TECS's shaping, calm air, the nominal airframe, the
+    batched simulator): max |e| ≤ δ, and the elevator never at its travel limit.
+    """
+    import control as ct
+
+    from gcs.synth import Check, discretize_controller
+
+    from .batchsim import RunDraws, SimSetup, simulate
+    from .loops import PlaneLoopParams
+    from .reference import staircase_reference
+
+    def check(Kc, _Kd, ff_design):
+        from sim.fixedwing import FixedWingParams
+
+        Kd = discretize_controller(ct.ss(Kc) * lam, DT, prewarp)
+        ff = ff_design * lam       # rad per m/s
+        ctrl = robust_controller(Kd, P0, design.kappa, name="2-DOF gate check", ff=ff)
+        duration = 5.0 + 2 * hold
+        ref = staircase_reference(duration, DT, 100.0, (100.0 + design.hbar, 100.0), 5.0, hold,
+                                  PlaneLoopParams().tecs, extra=1.0)
+        airframe = FixedWingParams()
+        draws = RunDraws([airframe], np.array([np.inf]), np.zeros(1), [np.random.SeedSequence(0)])
+        f = {k: float(v[0]) for k, v in simulate(SimSetup(duration=duration, reference=ref), ctrl,
+                                                 draws).figures.items()}
+        ok = f["max_error"] <= design.delta and f["saturated_time"] == 0.0
+        return Check("nonlinear", f["max_error"], design.delta, bool(ok),
+                     f"2-DOF law (FF {ff:.4g} rad per m/s) on the nonlinear plane, a {design.hbar:g} m "
+                     f"step up and down through TECS's shaping: max |e| (m); max |de| "
+                     f"{f['max_elevator']:.3f} of {airframe.max_elevator:g} rad, "
+                     f"{f['saturated_time']:.2f} s at the limit")
+
+    return check
 
 
 # ------------------------------------------------------------------ identification flight
@@ -229,7 +292,8 @@ def sweep_batch(duration=150.0, magnitude=4.0, f_start=0.02, f_stop=1.0, settle=
     t = np.arange(steps + 2) * DT
     offset = chirp(t - settle, magnitude, f_start, f_stop, duration, 5.0, 2.0)
     flat = np.full(t.size, 100.0)
-    ref = Reference("time", 0.0, DT, flat, flat + offset)   # the offset enters after shaping
+    # the offset enters after shaping, and not the climb-rate reference (as on board)
+    ref = Reference("time", 0.0, DT, flat, flat + offset, np.zeros(t.size))
     ident = StateSpaceController("identification gain", np.zeros((0, 0)), np.zeros(0), np.zeros(0),
                                  K_ID, DT, -0.26, 0.26)
     setup = SimSetup(duration=settle + duration, reference=ref)
@@ -244,8 +308,15 @@ def sweep_batch(duration=150.0, magnitude=4.0, f_start=0.02, f_stop=1.0, settle=
 
 
 # ------------------------------------------------------------------ controllers
-def robust_controller(Kd, P0, kappa, info=None, name="robust (mixed H2/Hinf)", airspeed=25.0):
-    """The discrete design as the ``SSC_*`` slot flies it (values float32, as the vehicle holds them)."""
+ROBUST_NAME = "robust (mixed H2/Hinf)"
+ROBUST_2DOF_NAME = "robust 2-DOF (+ climb-rate FF)"
+
+
+def robust_controller(Kd, P0, kappa, info=None, name=ROBUST_NAME, airspeed=25.0, ff=0.0):
+    """The discrete design as the ``SSC_*`` slot flies it (values float32, as the vehicle holds them).
+
+    ``ff``: the climb-rate feed-forward ``SSC_FF`` (rad per m/s; 0: the 1-DOF law).
+    """
     import control as ct
 
     from .controllers import StateSpaceController
@@ -255,9 +326,10 @@ def robust_controller(Kd, P0, kappa, info=None, name="robust (mixed H2/Hinf)", a
     n = K.nstates
     return StateSpaceController(
         name, f32(K.A).reshape(n, n), f32(K.B).reshape(n), f32(K.C).reshape(n), float(f32(K.D).ravel()[0]),
-        float(K.dt), -kappa, kappa, airspeed=airspeed,
+        float(K.dt), float(f32(-kappa)), float(f32(kappa)), airspeed=airspeed,
         plant_num=tuple(float(v) for v in np.ravel(P0.num[0][0])),
-        plant_den=tuple(float(v) for v in np.ravel(P0.den[0][0])), info=dict(info or {}))
+        plant_den=tuple(float(v) for v in np.ravel(P0.den[0][0])), ff=float(np.float32(ff)),
+        info=dict(info or {}))
 
 
 def integrator_model(P0):
@@ -334,7 +406,10 @@ def preview_design(P0, Np=600, Q=50.0, R=10.0, tol=None, state="measured", noise
 # ------------------------------------------------------------------ the cached design
 @dataclass(frozen=True)
 class PaperDesign:
-    """What the comparison needs: the identified model and the robust design, with provenance."""
+    """What the comparison needs: the identified model and the robust design, with provenance.
+
+    ``K_FF``: the 2-DOF law's climb-rate feed-forward (rad per m/s, ``SSC_FF``).
+    """
 
     plant_num: tuple
     plant_den: tuple
@@ -344,6 +419,7 @@ class PaperDesign:
     K_B: tuple
     K_C: tuple
     K_D: float
+    K_FF: float
     dt: float
     kappa: float
     design: dict
@@ -381,7 +457,7 @@ def design_paper(design=PAPER_DESIGN) -> PaperDesign:
 
     rows = sweep_batch()
     P0, W2hat, _fr, fit = identify(rows)
-    Kd, report, info = synthesise(P0, W2hat, design)
+    Kd, report, info = synthesise(P0, W2hat, design, feedforward=True)
     if not report.passed:
         raise GateFailure(report)
     K = ct.ss(Kd)
@@ -390,13 +466,14 @@ def design_paper(design=PAPER_DESIGN) -> PaperDesign:
     info = dict(info, fit_cost=float(fit.cost))
     return PaperDesign(pn, pd, wn, wd, tuple(float(v) for v in np.ravel(K.A)),
                        tuple(float(v) for v in np.ravel(K.B)), tuple(float(v) for v in np.ravel(K.C)),
-                       float(np.ravel(K.D)[0]), float(K.dt), design.kappa, asdict(design),
+                       float(np.ravel(K.D)[0]), float(info["feedforward"]), float(K.dt), design.kappa,
+                       asdict(design),
                        {k: float(v) for k, v in info.items()}, report.summary(),
                        "batched closed-loop chirp (gcs.verify.design.sweep_batch) -> identify -> synthesise")
 
 
 def write_design(path, pd: PaperDesign) -> None:
-    doc = dict(format=_FORMAT, version=1, **asdict(pd))
+    doc = dict(format=_FORMAT, version=2, **asdict(pd))
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
 
 
@@ -429,15 +506,19 @@ def read_design(path=None) -> PaperDesign:
 def paper_controllers(redo=False, design_path=None, tuned_tol=1e-3, airspeed=25.0):
     """The compared designs and the :class:`PaperDesign` behind them.
 
-    Returns ((robust, preview Np 600, preview tuned horizon, preview + Kalman Np 600), design).
+    Returns ((robust 1-DOF, robust 2-DOF, preview Np 600, preview tuned horizon,
+    preview + Kalman Np 600), design); the two robust laws share the feedback, the
+    2-DOF one adds the design's climb-rate feed-forward ``K_FF``.
     """
     pd = design_paper() if redo else read_design(design_path)
     P0 = pd.plant()
     robust = robust_controller(pd.discrete(), P0, pd.kappa, pd.info, airspeed=airspeed)
+    robust2 = robust_controller(pd.discrete(), P0, pd.kappa, pd.info, name=ROBUST_2DOF_NAME,
+                                airspeed=airspeed, ff=pd.K_FF)
     preview = preview_design(P0, 600, 50.0, 10.0, kappa=pd.kappa, airspeed=airspeed)
     tuned = preview_design(P0, 600, 50.0, 10.0, tol=tuned_tol, kappa=pd.kappa, airspeed=airspeed)
     kalman = preview_design(P0, 600, 50.0, 10.0, state="kalman", kappa=pd.kappa, airspeed=airspeed)
-    return (robust, preview, tuned, kalman), pd
+    return (robust, robust2, preview, tuned, kalman), pd
 
 
 def with_design(**changes) -> Design:

@@ -79,40 +79,54 @@ def _cell(fmt, v):
 def format_table(cmp: Comparison) -> str:
     """The figures as a fixed-width table (one line per controller and condition)."""
     cols = [c for c in COLUMNS if c[0] != "min_clearance" or cmp.min_clearance is not None]
-    head = f"{'controller':28s} {'disturbance':12s} " + " ".join(f"{c[1]:>11s}" for c in cols)
+    head = f"{'controller':32s} {'disturbance':12s} " + " ".join(f"{c[1]:>11s}" for c in cols)
     lines = [head, "-" * len(head)]
     for r in cmp.rows:
         cond = "gust+noise" if r.disturbance else "none"
-        lines.append(f"{r.controller:28s} {cond:12s} "
+        lines.append(f"{r.controller:32s} {cond:12s} "
                      + " ".join(f"{_cell(c[2], r.figures.get(c[0])):>11s}" for c in cols))
     return "\n".join(lines)
 
 
 def acceptance(cmp: Comparison, limit: float = 10.0, elevator_limit: float = 0.6) -> list[tuple[str, bool, str]]:
-    """The issue's claims as (claim, holds, the numbers behind it)."""
+    """The issue's claims as (claim, holds, the numbers behind it), for every robust law flown.
+
+    Each robust (``SSC_*``-form) controller of the comparison — the 1-DOF law and the
+    2-DOF one with the climb-rate feed-forward — is held against every claim on its own;
+    the first claim of the first robust controller is the headline.
+    """
     out = []
-    try:
-        rob = cmp.row("statespace", True)
-    except KeyError:
-        return out
-    f = rob.figures
-    out.append((f"robust max |e| < {limit:g} m with gust and noise", f["max_error"] < limit,
+    robust = [r.controller for r in cmp.rows if r.kind == "statespace" and r.disturbance]
+    for name in robust:
+        out += _claims(cmp, name, limit, elevator_limit)
+    return out
+
+
+def _claims(cmp, name, limit, elevator_limit):
+    out = []
+    label = "robust" if name.startswith("robust (") else name
+    f = cmp.row(name, True).figures
+    out.append((f"{label} max |e| < {limit:g} m with gust and noise", f["max_error"] < limit,
                 f"{f['max_error']:.2f} m"))
-    out.append((f"robust |de| <= {elevator_limit:g} rad throughout", f["max_elevator"] <= elevator_limit + 1e-9,
+    out.append((f"{label} |de| <= {elevator_limit:g} rad throughout", f["max_elevator"] <= elevator_limit + 1e-9,
                 f"max {f['max_elevator']:.3f} rad, {f['saturated_time']:.2f} s at the limit"))
     previews = [r for r in cmp.rows if r.kind == "preview" and r.disturbance and "Kalman" not in r.controller]
     for p in previews:
-        out.append((f"robust max |e| below {p.controller}'s with gust and noise",
+        out.append((f"{label} max |e| below {p.controller}'s with gust and noise",
                     f["max_error"] < p.figures["max_error"],
                     f"{f['max_error']:.2f} vs {p.figures['max_error']:.2f} m"))
-    calm = cmp.row("statespace", False).figures
-    for p in (r for r in cmp.rows if r.kind == "preview" and not r.disturbance and "Kalman" not in r.controller):
+    try:
+        calm = cmp.row(name, False).figures
+    except KeyError:
+        calm = None
+    for p in (r for r in cmp.rows if calm is not None and r.kind == "preview" and not r.disturbance
+              and "Kalman" not in r.controller):
         close = p.figures["max_error"] <= 1.1 * calm["max_error"]
-        out.append((f"without disturbance {p.controller} tracks better than or close to (10 %) robust",
+        out.append((f"without disturbance {p.controller} tracks better than or close to (10 %) {label}",
                     close, f"max {p.figures['max_error']:.2f} vs {calm['max_error']:.2f} m, RMS "
                            f"{p.figures['rms_error']:.3f} vs {calm['rms_error']:.3f} m"))
     if cmp.min_clearance is not None:
-        out.append((f"robust clearance never below {cmp.min_clearance:g} m (nominal run, gust and noise)",
+        out.append((f"{label} clearance never below {cmp.min_clearance:g} m (nominal run, gust and noise)",
                     f["min_clearance"] >= cmp.min_clearance, f"min {f['min_clearance']:.1f} m"))
     return out
 

@@ -10,6 +10,10 @@ controller reads the same grid:
 * ``shaped``: the reference the tracking error is measured against and the linear
   controllers track (the staircase through TECS's demand shaping, exactly as the
   emulator's :class:`HeightReference`; a route profile as smoothed by the planner);
+* ``rate``: its derivative along the coordinate — the shaping's own climb rate on a
+  time grid (what ``HeightReference.rate`` holds on board, for the ``SSC_FF``
+  feed-forward), the profile's slope on a distance grid (times the along-track speed
+  in :meth:`Reference.climb_rate`); None: the grid difference of ``shaped``;
 * :meth:`Reference.preview_sum`: Σⱼ K2ⱼ·shaped(x + j·Δ), the preview controller's
   feed-forward for gains K2, by one correlation over the grid — per vehicle and step
   it is then one interpolation instead of a window of ``Np`` lookups. A route is
@@ -35,6 +39,7 @@ class Reference:
     step: float
     demand: np.ndarray
     shaped: np.ndarray
+    rate: np.ndarray | None = None
 
     def _index(self, x):
         return (np.asarray(x, float) - self.x0) / self.step
@@ -48,6 +53,13 @@ class Reference:
     def at(self, x):
         """(demand, shaped) at coordinate values ``x`` (linear interpolation, held at the ends)."""
         return self._interp(self.demand, x), self._interp(self.shaped, x)
+
+    def climb_rate(self, x, speed):
+        """The reference's climb rate (m/s) at ``x``: ``rate`` on a time grid, slope × ``speed``
+        (the along-track ground speed, m/s) on a distance grid."""
+        rate = self.rate if self.rate is not None else np.gradient(self.shaped, self.step)
+        r = self._interp(rate, x)
+        return r if self.coordinate == "time" else r * speed
 
     def preview_sum(self, K2: np.ndarray, samples_per_step: float = 1.0) -> np.ndarray:
         """Σⱼ K2[j]·shaped(x + j·Δ) on the grid, Δ = ``samples_per_step`` grid steps (whole)."""
@@ -77,13 +89,15 @@ def staircase_demand(t: np.ndarray, initial: float, levels, start: float, hold: 
 
 
 def shape_height(demand: np.ndarray, dt: float, h0: float, rate0: float, tconst: float,
-                 climb_max: float, sink_max: float, vert_acc: float) -> np.ndarray:
+                 climb_max: float, sink_max: float, vert_acc: float, with_rate: bool = False):
     """TECS's height-demand shaping (``Tecs._update_height_demand``) over a demand sequence.
 
     Sample ``k`` is the reference after the update with ``demand[k]`` (what the loop uses
-    at step ``k``).
+    at step ``k``); ``with_rate``: (heights, climb rates) — the rate as the shaping holds
+    it after the same update (``HeightReference.rate``).
     """
     out = np.empty(demand.size)
+    rates = np.empty(demand.size)
     h, rate = float(h0), float(rate0)
     dv = vert_acc * dt
     for k, d in enumerate(demand.tolist()):
@@ -94,7 +108,8 @@ def shape_height(demand: np.ndarray, dt: float, h0: float, rate0: float, tconst:
         rate += min(dv, max(-dv, r - rate))
         h += rate * dt
         out[k] = h
-    return out
+        rates[k] = rate
+    return (out, rates) if with_rate else out
 
 
 def staircase_reference(duration: float, dt: float, initial: float, levels, start: float,
@@ -103,9 +118,9 @@ def staircase_reference(duration: float, dt: float, initial: float, levels, star
     n = int(round((duration + extra) / dt)) + 2
     t = np.arange(n) * dt
     demand = staircase_demand(t, initial, levels, start, hold)
-    shaped = shape_height(demand, dt, initial, 0.0, tecs.hdem_tconst, tecs.clmb_max,
-                          tecs.sink_max, tecs.vert_acc)
-    return Reference("time", 0.0, dt, demand, shaped)
+    shaped, rate = shape_height(demand, dt, initial, 0.0, tecs.hdem_tconst, tecs.clmb_max,
+                                tecs.sink_max, tecs.vert_acc, with_rate=True)
+    return Reference("time", 0.0, dt, demand, shaped, rate)
 
 
 def route_reference(distance: np.ndarray, altitude: np.ndarray, step: float) -> Reference:
@@ -114,4 +129,4 @@ def route_reference(distance: np.ndarray, altitude: np.ndarray, step: float) -> 
     altitude = np.asarray(altitude, float)
     grid = np.arange(distance[0], distance[-1] + 0.5 * step, step)
     alt = np.interp(grid, distance, altitude)
-    return Reference("distance", float(grid[0]), float(step), alt, alt)
+    return Reference("distance", float(grid[0]), float(step), alt, alt, np.gradient(alt, step))

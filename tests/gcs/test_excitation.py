@@ -78,3 +78,19 @@ def test_labels_name_the_front_ends_fields():
     # a doublet has no dwell: 3 s is the vehicle's to judge against its pulses
     assert ExcitationSpec(**dict(GOOD, signal="doublet", record_s=3.0, fade_in_s=0.5,
                                  fade_out_s=0.5)).sid_values(True)["SID_TYPE"] == 2
+
+
+@pytest.mark.timeout(10)
+def test_plane_levels_default_to_the_mixer_and_the_rudder_has_no_angle():
+    from gcs.excitation import default_level
+
+    assert input_levels("elevator", False) == ("angle", "rate", "mixer")
+    assert input_levels("rudder", False) == ("rate", "mixer")
+    assert (default_level("elevator", False), default_level("pitch", True)) == ("mixer", "rate")
+    assert [resolve_axis("elevator", None, False), resolve_axis("elevator", "angle", False),
+            resolve_axis("rudder", "rate", False), resolve_axis("altitude", "rate", False)] == [21, 25, 28, 23]
+    assert ExcitationSpec(axis="aileron", level="rate", magnitude=20.0).summary(False).endswith(
+        "on aileron rate (SID_AXIS 26), 60 s")
+    with pytest.raises(ExcitationSpecError, match="level 'angle' unknown for rudder; choose rate or mixer") as caught:
+        resolve_axis("rudder", "angle", False)
+    assert caught.value.field == "level"

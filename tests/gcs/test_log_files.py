@@ -20,6 +20,8 @@ from gcs.services.channel import RttEstimator
 from gcs.services.log_files import (LOG_DATA_LEN, STALL_SECONDS, LogClient, LogCrcOp, LogDownload, LogDownloadOp, LogEntry,
                                     LogListOp, log_file_name, missing_ranges)
 
+pytestmark = pytest.mark.timeout(60)
+
 FTP = struct.Struct("<HBBBBBBI")
 
 

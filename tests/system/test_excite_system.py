@@ -22,9 +22,10 @@ import pytest
 
 from gcs.api import connect
 from gcs.relay import LossyRelay
-from gcs.services.command import CommandFailed
 from tests.autopilot.flight import sysid_reference as ref
-from tests.system.gcs.support import AutopilotProcess, f32, free_udp_port, run_gcs
+from tests.system.gcs.support import AutopilotProcess, arm_when_ready, f32, free_udp_port, run_gcs
+
+pytestmark = pytest.mark.timeout(300)  # real processes at --speedup 10; a lossy download included
 
 SPEEDUP = 10.0
 CHIRP = dict(f0=0.5, f1=3.0, magnitude=15.0, duration=20.0)
@@ -152,14 +153,7 @@ def test_plane_elevator_sweep_started_by_aux_184(tmp_path):
         gs = connect(f"udpin:127.0.0.1:{gs_port}")
         v = gs.vehicle(1, timeout=30.0)
         v.wait_for(lambda s: s.has_home, 60.0, "home")
-        deadline = time.monotonic() + 30.0
-        while True:  # the pre-arm checks pass once the estimator has converged
-            try:
-                v.arm()
-                break
-            except CommandFailed:
-                assert time.monotonic() < deadline, "plane never passed its pre-arm checks"
-                time.sleep(0.2)
+        arm_when_ready(v, 30.0)
         v.set_mode("LOITER")
         result = run_gcs("excite", "--connect", f"udpin:127.0.0.1:{cli_port}", "--wait", "30",
                          "--axis", "elevator", "--type", "sweep", "--f0", 0.3, "--f1", 2.0, "--magnitude", 0.08,

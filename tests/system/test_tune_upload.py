@@ -13,6 +13,9 @@ gcs.synth, exported through the gate). Against the process, what this proves:
 * a destabilising controller with a stable A (positive feedback) is accepted by the
   checks but reverted by the divergence guard within ``SSC_GRD_TIME``; the vehicle
   goes back to the previous controller and keeps its altitude;
+* a 2-DOF set (the same feedback with the climb-rate feed-forward ``SSC_FF``, inside
+  its checksum) is committed, and the 1-DOF file after it zeroes the stale ``SSC_FF``
+  so the vehicle's checksum matches the file's again;
 * without a terminal and without ``--yes`` nothing is changed (exit 2).
 """
 
@@ -41,7 +44,7 @@ def designed(tmp_path_factory):
     Kd, report, _info = synthesise(P0, W2hat, DESIGN)
     path = tmp_path_factory.mktemp("tune") / "altitude.param"
     params = controller_file(path, Kd, report)
-    return path, params, Kd
+    return path, params, Kd, P0
 
 
 def _write(path, Kd, umin, umax):
@@ -98,7 +101,7 @@ def _target_altitude(ap, altitude):
 
 def test_upload_commit_and_fly_then_bad_controllers_are_refused_or_reverted(
         start_autopilot, udp_port, designed, tmp_path):
-    path, params, Kd = designed
+    path, params, Kd, P0 = designed
     ap = start_autopilot("plane", speedup=SPEEDUP, client_ports=[udp_port], args=["--airborne"])
     _fly_guided(ap)
     time.sleep(15.0 / SPEEDUP)
@@ -154,15 +157,37 @@ def test_upload_commit_and_fly_then_bad_controllers_are_refused_or_reverted(
     assert abs(after[-1] - 100.0) < 3.0, after[-10:]
     assert np.all(np.abs(after - 100.0) < 30.0)
 
+    # the 2-DOF set: SSC_FF is part of the checksum the vehicle recomputes and reports
+    from gcs.synth import rate_feedforward
+    from gcs.synth.export import controller_params, format_params
+    from gcs.verify.design import EPS
+
+    two = controller_params(Kd, -0.26, 0.26, ff=0.5 * rate_feedforward(P0, integrator=EPS))
+    two_path = tmp_path / "two_dof.param"
+    two_path.write_text(format_params(two))
+    run = gcs("tune", "upload", two_path, "--yes", *link)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "SSC_FF" in run.stdout and _param(ap, "SSC_FF") == pytest.approx(two["SSC_FF"], rel=1e-6)
+    assert _param(ap, "SSC_ACTIVE") == float(np.float32(two["SSC_CRC"])) != crc
+    # back to the 1-DOF file (no SSC_FF in it): the stale gain is written as 0, the commit holds
+    run = gcs("tune", "upload", path, "--yes", *link)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "SSC_FF" in run.stdout and _param(ap, "SSC_FF") == 0.0
+    assert _param(ap, "SSC_ACTIVE") == crc
+
 
 def test_bad_files_are_refused_before_connecting(designed, tmp_path):
-    path, params, _Kd = designed
+    path, params, _Kd, _P0 = designed
     text = path.read_text()
     edited = tmp_path / "edited.param"
     import re
 
     edited.write_text(re.sub(r"(?m)^SSC_UMAX,.*$", "SSC_UMAX,0.25", text))   # changed by hand
     run = gcs("tune", "upload", edited, "--yes", "--connect", "udpin:127.0.0.1:9", "--wait", "1")
+    assert run.returncode == 2 and "SSC_CRC is" in run.stderr and "edited or truncated" in run.stderr
+    fed = tmp_path / "fed.param"
+    fed.write_text(text.replace("SSC_CRC,", "SSC_FF,0.02\nSSC_CRC,"))    # a gain added by hand
+    run = gcs("tune", "upload", fed, "--yes", "--connect", "udpin:127.0.0.1:9", "--wait", "1")
     assert run.returncode == 2 and "SSC_CRC is" in run.stderr and "edited or truncated" in run.stderr
     stale = tmp_path / "stale.param"
     stale.write_text(text + "SSC_A88,0.5\n")

@@ -12,6 +12,14 @@ As ArduPilot's AP_RollController / AP_PitchController / AP_YawController:
   (``YAW2SRV_INT``) of that rate plus ``YAW2SRV_SLIP`` times the lateral
   specific force removes sideslip; ``KFF_RDDRMIX`` mixes aileron into rudder.
 
+System identification (``SID_AXIS`` 24–28, :mod:`autopilot.flight.excitation.setup`)
+enters through :meth:`PlaneAttitudeControl.set_excitation`: an angle input is added to
+the bank or pitch demand before its limits (as ArduPlane's SystemID adds to
+``nav_roll_cd`` / ``nav_pitch_cd``); a rate input to the roll- or pitch-rate demand
+after the angle loop and its ``*_RMAX*`` limit (as ArduCopter's
+``rate_bf_*_sysid``), or to the yaw damper's rate demand after the wash-out, so the
+input reaches each loop unfiltered.
+
 Rate loops are scaled by ``SCALING_SPEED / airspeed`` (limited to 0.5…2): the
 rate a deflection gives grows with airspeed. Demands are limited to
 ``ROLL_LIMIT_DEG`` and ``PTCH_LIM_MIN_DEG…PTCH_LIM_MAX_DEG``; deflections to
@@ -197,6 +205,14 @@ class PlaneAttitudeControl:
         self.yaw_integrator = 0.0
         self._r_hp = 0.0
         self._r_last = 0.0
+        self.angle_offset = (0.0, 0.0)       # rad added to the bank, pitch demand
+        self.rate_offset = (0.0, 0.0, 0.0)   # rad/s added to the roll, pitch, yaw rate demand
+
+    def set_excitation(self, angle: tuple[float, float] = (0.0, 0.0),
+                       rate: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+        """The system-identification input of the coming updates (rad, rad/s); zeros: none."""
+        self.angle_offset = angle
+        self.rate_offset = rate
 
     @property
     def surfaces(self) -> SurfaceLimits:
@@ -231,8 +247,10 @@ class PlaneAttitudeControl:
         lim = self._limits.value
         s = self._surf.value
         roll_max = math.radians(lim.roll_limit_deg)
-        bank = clamp(bank if math.isfinite(bank) else 0.0, -roll_max, roll_max)
-        pitch = clamp(pitch if math.isfinite(pitch) else 0.0, math.radians(lim.ptch_lim_min_deg),
+        bank_in, pitch_in = self.angle_offset
+        p_in, q_in, r_in = self.rate_offset
+        bank = clamp((bank if math.isfinite(bank) else 0.0) + bank_in, -roll_max, roll_max)
+        pitch = clamp((pitch if math.isfinite(pitch) else 0.0) + pitch_in, math.radians(lim.ptch_lim_min_deg),
                       math.radians(lim.ptch_lim_max_deg))
         self.demands = (bank, pitch)
         airspeed = nav.airspeed
@@ -246,6 +264,7 @@ class PlaneAttitudeControl:
         p_dem = (bank - nav.roll) / rp.tconst
         if rp.rmax > 0.0:
             p_dem = clamp(p_dem, -math.radians(rp.rmax), math.radians(rp.rmax))
+        p_dem += p_in
         a_lim = s.ail_max / scale
         aileron = scale * self.roll_rate.update(p_dem, p, dt, out_min=-a_lim, out_max=a_lim)
         # Pitch (nose-up positive here, negated for the airframe at the end).
@@ -256,6 +275,7 @@ class PlaneAttitudeControl:
             q_dem = min(q_dem, math.radians(pp.rmax_up))
         if pp.rmax_dn > 0.0:
             q_dem = max(q_dem, -math.radians(pp.rmax_dn))
+        q_dem += q_in
         e_lim = s.elev_max / scale
         nose_up = scale * self.pitch_rate.update(q_dem, q, dt, out_min=-e_lim, out_max=e_lim)
         # Yaw (ArduPilot's AP_YawController): the yaw rate relative to the coordinated
@@ -274,7 +294,7 @@ class PlaneAttitudeControl:
                                             -YAW_INT_MAX, YAW_INT_MAX)
         if yp.int <= 0.0:
             self.yaw_integrator = 0.0
-        yaw_right = scale * yp.damp * (self.yaw_integrator - self._r_hp) + lim.kff_rddrmix * aileron
+        yaw_right = scale * yp.damp * (self.yaw_integrator + r_in - self._r_hp) + lim.kff_rddrmix * aileron
         return SurfaceDemand(
             aileron=clamp(aileron, -s.ail_max, s.ail_max),
             elevator=clamp(-nose_up, -s.elev_max, s.elev_max),

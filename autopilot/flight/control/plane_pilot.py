@@ -13,8 +13,10 @@ the pitch demand from it instead of TECS. Its input is the height error (m):
 the TECS-shaped height reference (:class:`~statespace.HeightReference`, the
 same reference TECS tracks) plus the SID axis-23 offset, minus the height; its
 output is the pitch demand (rad) for the attitude loop, within
-``TECS_PITCH_MIN…TECS_PITCH_MAX``; throttle comes from TECS's autothrottle,
-which then holds the airspeed only (the airspeed is held separately, as in the
+``TECS_PITCH_MIN…TECS_PITCH_MAX``, plus ``SSC_FF`` times the reference's climb
+rate (the shaped climb-rate demand: a reference feed-forward, so a committed
+2-DOF set needs no tracking error to climb; 0 by default); throttle comes from
+TECS's autothrottle, which then holds the airspeed only (the airspeed is held separately, as in the
 paper's architecture). The landing approach (``landing``: TECS's landing time
 constant ``TECS_LAND_TCONST``, and ``TECS_LAND_SPDWGT``) and the take-off climb
 always fly TECS. The axis-23 offset is added after the shaping
@@ -188,7 +190,8 @@ PLANE_NAV_PARAMS = (
 
 PLANE_SSC_PARAMS = ssc_params("SSC_", "altitude loop (height error m -> pitch demand rad)", "m", "rad",
                               {0: "off", 1: "altitude loop"}, 1, bitmask=False, out_limit=1.0,
-                              grd_err=25.0)
+                              grd_err=25.0,
+                              feedforward=("s/m", "reference climb rate (rad of pitch demand per m/s)"))
 
 PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *STEER_PARAMS, *PLANE_NAV_PARAMS,
                 PLANE_SSC_PARAMS)
@@ -231,6 +234,21 @@ class PlanePilot:
         self.height_ref = HeightReference()
         self.ssc_flying = False
         self._tecs_ticked = False  # TECS's height reference is current (it flew the last step)
+
+    def set_excitation(self, injection) -> None:
+        """This step's SID input (:class:`autopilot.flight.sysid.Injection`, or None).
+
+        Axis 23 moves fly()'s height demand; angle and rate inputs (24–28) go to the
+        attitude loops; mixer inputs (20–22) the flight controller adds to the outputs.
+        """
+        level = injection.level if injection is not None else None
+        self.height_offset = injection.value if level == "altitude" else 0.0
+        angle, rate = [0.0, 0.0], [0.0, 0.0, 0.0]
+        if level == "angle":
+            angle[("aileron", "elevator").index(injection.channel)] = injection.value
+        elif level == "rate":
+            rate[("aileron", "elevator", "rudder").index(injection.channel)] = injection.value
+        self.attitude.set_excitation(tuple(angle), tuple(rate))
 
     # -- speeds ------------------------------------------------------------
     @property
@@ -307,8 +325,10 @@ class PlanePilot:
         climb_max = p.clmb_max if max_climb_rate is None else min(p.clmb_max, max(0.1, max_climb_rate))
         ref = self.height_ref.update(demand, dt, p.hdem_tconst, climb_max, p.sink_max, p.vert_acc)
         error = ref + self.height_offset - h
+        # the feed-forward acts on the shaped reference's climb rate (the axis-23 offset,
+        # an identification input, stays on the error alone)
         pitch = self.ssc.step("altitude", error, self.nav_pitch, dt, math.radians(p.pitch_min),
-                              math.radians(p.pitch_max))
+                              math.radians(p.pitch_max), reference_rate=self.height_ref.rate)
         if pitch is None:
             return None
         self.ssc_flying = True

@@ -14,6 +14,8 @@ Parameters (prefix ``<P>`` = ``SSC_`` on the plane, ``SSH_`` on the helicopter)
 ``DT``           sample time (s): the control period or a whole multiple of it
 ``Aij Bi Ci D``  the matrices (A row-major; entries beyond the order must be 0)
 ``UMIN UMAX``    output limits (the loop's output units)
+``FF``           plane only: reference-rate feed-forward (rad of pitch demand per m/s of
+                 the shaped reference's climb rate; 0 = error feedback only, 1-DOF)
 ``CRC``          CRC-32 of the set (see :func:`param_crc`), as signed INT32
 ``COMMIT``       write the CRC here to switch the staged set in
 ``ACTIVE``       read-only status: the CRC of the controller flying, 0 = the default loop
@@ -34,13 +36,16 @@ MAVLink C-cast as a float (ArduPilot's encoding), so an INT32 above 2²⁴ reach
 the vehicle rounded to 24 significant bits, and so does the ground station's
 echo check.
 
-Running: the output is clamped to ``UMIN…UMAX`` (and to the loop's own limits);
-while it is clamped, a state update that would drive the output further into
-the limit is skipped (conditional integration, the anti-windup of
-:mod:`autopilot.flight.control.pid`). At every hand-over (engage, commit in
-flight, revert) the state is chosen so the first output equals the output the
-loop was flying (bumpless transfer): the state closest to equilibrium for the
-current error, ``min ‖(I − A)x − B e‖`` subject to ``C x + D e = u``.
+Running: ``u = C x + D e + FF·v``, ``v`` the loop's reference rate (the plane's
+climb-rate reference; a two-degree-of-freedom law: the feedback acts on the
+error, the feed-forward on the reference alone). The output is clamped to
+``UMIN…UMAX`` (and to the loop's own limits); while it is clamped, a state update
+that would drive the output further into the limit is skipped (conditional
+integration, the anti-windup of :mod:`autopilot.flight.control.pid`). At every
+hand-over (engage, commit in flight, revert) the state is chosen so the first
+output equals the output the loop was flying (bumpless transfer): the state
+closest to equilibrium for the current error, ``min ‖(I − A)x − B e‖`` subject to
+``C x + D e + FF·v = u``.
 
 Guard: the loop reverts to the last good controller (the one committed before,
 if any) or to the default loop, with a STATUSTEXT, when the state becomes
@@ -72,10 +77,14 @@ def _f32(x: float) -> float:
     return struct.unpack("<f", struct.pack("<f", float(x)))[0]
 
 
-def param_crc(order: int, dt: float, A, B, C, D: float, umin: float, umax: float) -> int:
+def param_crc(order: int, dt: float, A, B, C, D: float, umin: float, umax: float,
+              ff: float = 0.0) -> int:
     """CRC-32 (``zlib.crc32``) of the float32 little-endian values ORDER, DT, A row-major,
-    B, C, D, UMIN, UMAX, as a signed INT32 (the definition in ``gcs.synth.export``)."""
+    B, C, D, UMIN, UMAX and, only when it is not 0, FF, as a signed INT32 (the definition
+    in ``gcs.synth.export``; a set without feed-forward keeps the checksum it always had)."""
     values = [order, dt] + [a for row in A for a in row] + list(B) + list(C) + [D, umin, umax]
+    if _f32(ff) != 0.0:
+        values.append(ff)
     crc = zlib.crc32(b"".join(struct.pack("<f", float(v)) for v in values)) & 0xFFFFFFFF
     return crc - (1 << 32) if crc >= (1 << 31) else crc
 
@@ -93,6 +102,7 @@ class StateSpaceController:
     umin: float
     umax: float
     crc: int
+    ff: float = 0.0     # reference-rate feed-forward (output units per reference-rate unit)
 
     @property
     def crc_f32(self) -> float:
@@ -109,8 +119,13 @@ def staged_names(prefix: str, n: int = MAX_ORDER) -> list[str]:
 
 def ssc_params(prefix: str, what: str, input_units: str, output_units: str,
                enable: Mapping[int, str], enable_default: int, bitmask: bool,
-               out_limit: float, grd_err: float) -> tuple[ParamSpec, ...]:
-    """The parameter group of one slot under ``prefix`` (see the module docstring)."""
+               out_limit: float, grd_err: float,
+               feedforward: tuple[str, str] | None = None) -> tuple[ParamSpec, ...]:
+    """The parameter group of one slot under ``prefix`` (see the module docstring).
+
+    ``feedforward``: (units, what the reference rate is) when the loop has a reference
+    rate to feed forward (adds ``FF``); None for a slot without one.
+    """
     entry = (-ENTRY_MAX, ENTRY_MAX)
     specs = [
         ParamSpec("ENABLE", enable_default, "", type=ParamType.INT8,
@@ -138,8 +153,16 @@ def ssc_params(prefix: str, what: str, input_units: str, output_units: str,
                   description="Staged controller output lower limit"),
         ParamSpec("UMAX", out_limit, output_units, (-out_limit, out_limit),
                   description="Staged controller output upper limit"),
+    ]
+    if feedforward is not None:
+        ff_units, rate = feedforward
+        specs.append(ParamSpec("FF", 0.0, ff_units, entry, user="Advanced",
+                               description=f"Staged feed-forward of the {rate} (2-DOF; 0 = feedback "
+                                           "on the error only)"))
+    specs += [
         ParamSpec("CRC", 0, "", type=ParamType.INT32,
-                  description="CRC-32 of the staged set (ORDER, DT, A, B, C, D, UMIN, UMAX as float32)"),
+                  description="CRC-32 of the staged set (ORDER, DT, A, B, C, D, UMIN, UMAX, FF "
+                              "unless 0, as float32)"),
         ParamSpec("COMMIT", 0, "", type=ParamType.INT32,
                   description="Set to the staged set's CRC to switch it in (checked first)"),
         ParamSpec("ACTIVE", 0, "", type=ParamType.INT32,
@@ -167,7 +190,7 @@ def check_staged(values: Mapping[str, float], prefix: str, period: float,
             and 0 <= order_value <= MAX_ORDER):
         return None, f"{tag}: order {order_value:g} outside 0..{MAX_ORDER}"
     n = int(order_value)
-    scalars = ["DT", "D", "UMIN", "UMAX"]
+    scalars = ["DT", "D", "UMIN", "UMAX"] + (["FF"] if f"{prefix}FF" in values else [])
     for name in staged_names(prefix, n) + [prefix + s for s in scalars]:
         v = values[name]
         if not math.isfinite(v):
@@ -190,7 +213,8 @@ def check_staged(values: Mapping[str, float], prefix: str, period: float,
     B = tuple(values[f"{prefix}B{i}"] for i in range(n))
     C = tuple(values[f"{prefix}C{i}"] for i in range(n))
     D = values[f"{prefix}D"]
-    crc = param_crc(n, dt, A, B, C, D, umin, umax)
+    ff = values.get(f"{prefix}FF", 0.0)
+    crc = param_crc(n, dt, A, B, C, D, umin, umax, ff)
     stated = values[f"{prefix}CRC"]
     if _f32(crc) != _f32(stated):
         return None, f"{tag}: CRC mismatch (the staged values give {crc}, CRC is {stated:.0f})"
@@ -200,7 +224,7 @@ def check_staged(values: Mapping[str, float], prefix: str, period: float,
         radius = float(np.max(np.abs(np.linalg.eigvals(np.array(A, dtype=float)))))
         if not radius < 1.0:
             return None, f"{tag}: unstable controller (max |eig(A)| = {radius:.4g}, must be < 1)"
-    return StateSpaceController(n, dt, A, B, C, D, umin, umax, crc), None
+    return StateSpaceController(n, dt, A, B, C, D, umin, umax, crc, ff), None
 
 
 class StateSpaceLoop:
@@ -229,10 +253,11 @@ class StateSpaceLoop:
         self.x = [0.0] * self.controller.order if x is None else [float(v) for v in x]
         self._count = 0
 
-    def initialise(self, error: float, output: float) -> None:
+    def initialise(self, error: float, output: float, feedforward: float = 0.0) -> None:
         """Bumpless start: the state for which the next output is ``output`` at ``error``.
 
-        Of all states giving ``C x + D e = output``, the one closest to equilibrium
+        Of all states giving ``C x + D e + feedforward = output`` (``feedforward`` the
+        term ``FF·v`` of the same step), the one closest to equilibrium
         (``min ‖(I − A) x − B e‖``): a hand-over then neither jumps nor kicks the
         state's own dynamics. Falls back to the least-squares match when C = 0.
         """
@@ -246,7 +271,7 @@ class StateSpaceLoop:
 
         A, B, C = np.array(k.A, float), np.array(k.B, float), np.array(k.C, float)
         M = np.eye(n) - A
-        target = output - k.D * error
+        target = output - k.D * error - feedforward
         kkt = np.zeros((n + 1, n + 1))
         kkt[:n, :n] = M.T @ M
         kkt[:n, n] = C
@@ -258,12 +283,16 @@ class StateSpaceLoop:
             x = np.zeros(n)
         self.x = [float(v) for v in x]
 
-    def _raw(self, e: float) -> float:
+    def _raw(self, e: float, feedforward: float) -> float:
         k = self.controller
-        return sum(c * x for c, x in zip(k.C, self.x)) + k.D * e
+        return sum(c * x for c, x in zip(k.C, self.x)) + k.D * e + feedforward
 
-    def step(self, e: float, lo: float, hi: float) -> float:
-        """Output for error ``e`` within ``lo…hi`` (and UMIN…UMAX); advances the state."""
+    def step(self, e: float, lo: float, hi: float, feedforward: float = 0.0) -> float:
+        """Output for error ``e`` within ``lo…hi`` (and UMIN…UMAX); advances the state.
+
+        ``feedforward`` is the term ``FF·v`` added to the output (held with it between
+        controller samples).
+        """
         k = self.controller
         lo, hi = max(lo, k.umin), min(hi, k.umax)
         run = self._count % self.every == 0
@@ -271,14 +300,14 @@ class StateSpaceLoop:
         if not run:
             # held between controller samples (zero-order hold at DT)
             return min(hi, max(lo, self.output))
-        u_raw = self._raw(e)
+        u_raw = self._raw(e, feedforward)
         u = min(hi, max(lo, u_raw))
         self.saturated = u != u_raw
         x, A, B = self.x, k.A, k.B
         nxt = [sum(a * xj for a, xj in zip(row, x)) + b * e for row, b in zip(A, B)]
         if self.saturated:
             # conditional integration: skip an update that drives the output deeper in
-            ahead = sum(c * v for c, v in zip(k.C, nxt)) + k.D * e
+            ahead = sum(c * v for c, v in zip(k.C, nxt)) + k.D * e + feedforward
             if (u_raw > hi and ahead > u_raw) or (u_raw < lo and ahead < u_raw):
                 nxt = x
         self.x = nxt
@@ -390,6 +419,8 @@ class StateSpaceSlot:
     def _values(self) -> dict[str, float]:
         p = self.prefix
         names = staged_names(p) + [p + s for s in ("ORDER", "DT", "D", "UMIN", "UMAX", "CRC")]
+        if p + "FF" in self.params:
+            names.append(p + "FF")
         return {n: self.params.get(n) for n in names}
 
     def enabled(self, axis: str) -> bool:
@@ -480,7 +511,7 @@ class StateSpaceSlot:
 
     # -- running ----------------------------------------------------------
     def step(self, axis: str, error: float, current: float, dt: float, lo: float,
-             hi: float) -> float | None:
+             hi: float, reference_rate: float = 0.0) -> float | None:
         """The controller's output for ``axis``, or None when the default loop must fly.
 
         Parameters
@@ -493,6 +524,9 @@ class StateSpaceSlot:
             Control period (s).
         lo, hi : float
             The loop's own output limits (UMIN/UMAX apply too).
+        reference_rate : float
+            The rate of the loop's reference (plane: the shaped climb-rate demand, m/s),
+            fed forward with the committed ``FF``.
         """
         if dt > 0.0:
             self.period = dt
@@ -504,11 +538,12 @@ class StateSpaceSlot:
             loop = self.loops[axis] = StateSpaceLoop(self.active, self.period)
             loop.pending_output = current
             self._guards[axis] = _Guard()
+        feedforward = self.active.ff * reference_rate
         start = loop.pending_output
         if start is not None:
-            loop.initialise(error, start)
+            loop.initialise(error, start, feedforward)
             loop.pending_output = None
-        u = loop.step(error, lo, hi)
+        u = loop.step(error, lo, hi, feedforward)
         why = self._guards[axis].update(loop, error, dt, self.params.get(self.prefix + "GRD_TIME"),
                                         self.params.get(self.prefix + "GRD_ERR"))
         if why is None:
@@ -522,7 +557,7 @@ class StateSpaceSlot:
         if fallback is None:
             return None
         # the fallback starts from the output just flown (bumpless)
-        return self.step(axis, error, u, 0.0, lo, hi)
+        return self.step(axis, error, u, 0.0, lo, hi, reference_rate)
 
 
 class HeightReference:

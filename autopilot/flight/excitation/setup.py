@@ -21,14 +21,33 @@ axis   injection point              unit     added to
 13     mixer thrust                 −1…1     the collective (after the height loop)
 =====  ===========================  =======  =========================================
 
-ArduPilot's 14–19 (position and velocity inputs) are not offered. The plane's axes
-are skyloop's own, started with aux function 184 (SystemID):
+ArduPilot's 14–19 (position and velocity inputs) are not offered. The plane's axes are
+skyloop's own, started with aux function 184 (SystemID) in the mode the plane flies
+(not while taking off; 23 needs a mode that flies TECS, 24–28 one that flies the
+attitude loops, i.e. not MANUAL). They mirror the helicopter's levels on the plane's
+loops (:mod:`autopilot.flight.control.plane_attitude`):
 
 =====  ===========================  =======  =========================================
 20–22  mixer aileron / elevator /   −1…1     the aileron, elevator (positive nose up),
        rudder                                rudder output after the attitude loops
-23     altitude-loop reference      m        the height demand TECS flies
+23     altitude-loop reference      m        the height demand TECS (or ``SSC_*``) flies
+24–25  input roll / pitch angle     deg      the bank and pitch demand of the attitude
+       (aileron / elevator)                  loops, before their ``ROLL_LIMIT_DEG`` /
+                                             ``PTCH_LIM_*_DEG`` limits (ArduPlane's
+                                             ``nav_roll_cd`` / ``nav_pitch_cd`` offset)
+26–28  rate roll / pitch / yaw      deg/s    the roll-rate and pitch-rate demand after
+       (aileron / elevator /                 the angle loops and their ``*_RMAX*``
+       rudder)                               limits; the yaw-rate demand of the yaw
+                                             damper (its rate error after the wash-out)
 =====  ===========================  =======  =========================================
+
+ArduPlane numbers its fixed-wing axes 20 input roll angle, 21 input pitch angle,
+22 mixer roll, 23 mixer pitch (ArduPlane has no fixed-wing rate, rudder or height
+axes). skyloop's 20–23 predate the angle axes and are kept, since logs, tests and
+tools already use them: ArduPlane's 20 is skyloop's 24, 21 is 25, 22 is 20 and 23
+is 21. There is no heading or sideslip axis on the rudder: heading is flown by bank
+(L1), and sideslip only enters the yaw loop through its integrator
+(``YAW2SRV_INT``, off by default), so the yaw-rate input is the rudder's natural one.
 
 Signal shapes (``SID_TYPE``): 0 ArduPilot's exponential chirp, 1 the thesis's linear
 sweep (both with a two-cycle dwell at ``SID_F_START_HZ`` and raised-cosine fades),
@@ -52,7 +71,7 @@ from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
 
 __all__ = [
     "SignalType", "Axis", "HELI_AXES", "PLANE_AXES", "axes_for", "SystemIdSetup",
-    "sid_params", "build_signal", "check_setup", "axis_limit",
+    "sid_params", "build_signal", "check_setup", "axis_limit", "PLANE_CHANNELS",
 ]
 
 
@@ -112,7 +131,13 @@ PLANE_AXES = {a.number: a for a in (
     Axis(21, "Mixer Elevator", "mixer", "elevator", ""),
     Axis(22, "Mixer Rudder", "mixer", "rudder", ""),
     Axis(23, "Altitude Reference", "altitude", "height", "m"),
+    Axis(24, "Input Roll Angle", "angle", "aileron", "deg"),
+    Axis(25, "Input Pitch Angle", "angle", "elevator", "deg"),
+    Axis(26, "Rate Roll", "rate", "aileron", "deg/s"),
+    Axis(27, "Rate Pitch", "rate", "elevator", "deg/s"),
+    Axis(28, "Rate Yaw", "rate", "rudder", "deg/s"),
 )}
+PLANE_CHANNELS = ("aileron", "elevator", "rudder")  # the plane's attitude channels, roll/pitch/yaw order
 
 
 def axes_for(vehicle_type: str) -> dict[int, Axis]:
@@ -204,6 +229,8 @@ def build_signal(setup: SystemIdSetup):
 
 def axis_limit(axis: Axis, params: ParamStore, setup: SystemIdSetup) -> tuple[float, str]:
     """Largest acceptable ``SID_MAGNITUDE`` on ``axis`` and what sets it."""
+    if axis.channel in PLANE_CHANNELS and axis.level != "mixer":
+        return _plane_loop_limit(axis, params)
     if axis.level == "angle" and axis.channel in ("roll", "pitch"):
         return params.get("ANGLE_MAX"), "ANGLE_MAX"
     if axis.level in ("angle", "rate"):
@@ -221,6 +248,28 @@ def axis_limit(axis: Axis, params: ParamStore, setup: SystemIdSetup) -> tuple[fl
             return setup.abort_alt, "SID_ABORT_ALT"
         return 50.0, "50 m"
     return 1.0, "the full surface travel"
+
+
+def _plane_loop_limit(axis: Axis, params: ParamStore) -> tuple[float, str]:
+    """The plane's angle and rate axes: the demand limit of the loop the input enters."""
+    if axis.level == "angle":
+        if axis.channel == "aileron":
+            return params.get("ROLL_LIMIT_DEG"), "ROLL_LIMIT_DEG"
+        # pitch inputs swing both ways: the nearer of the two pitch limits
+        up, down = params.get("PTCH_LIM_MAX_DEG"), -params.get("PTCH_LIM_MIN_DEG")
+        return (up, "PTCH_LIM_MAX_DEG") if up <= down else (down, "PTCH_LIM_MIN_DEG")
+    if axis.channel == "aileron":
+        rmax = params.get("RLL2SRV_RMAX")
+        return (rmax, "RLL2SRV_RMAX") if rmax > 0.0 else (180.0, "180 deg/s (RLL2SRV_RMAX 0: no limit)")
+    if axis.channel == "elevator":
+        limits = [(params.get(n), n) for n in ("PTCH2SRV_RMAX_UP", "PTCH2SRV_RMAX_DN")]
+        limits = [lim for lim in limits if lim[0] > 0.0]
+        return min(limits) if limits else (180.0, "180 deg/s (PTCH2SRV_RMAX_UP/DN 0: no limit)")
+    # the yaw damper has no rate limit: beyond this rate error the rudder is saturated
+    damp = params.get("YAW2SRV_DAMP")
+    if damp <= 0.0:
+        return 0.0, "YAW2SRV_DAMP 0 (the yaw damper is off)"
+    return math.degrees(params.get("SURF_RUD_MAX") / damp), "SURF_RUD_MAX / YAW2SRV_DAMP (full rudder)"
 
 
 def check_setup(setup: SystemIdSetup, vehicle_type: str, params: ParamStore,

@@ -13,7 +13,9 @@ class SectionScreen(Screen):
     """A mode's screen: gets the app's fleet snapshots while it is the current screen.
 
     Subclasses implement `show_fleet(views, selected)`; `every(name, period)` throttles
-    the costlier redraws.
+    the costlier redraws. A newly selected vehicle is shown at once by
+    `show_selected(view)` (the cheap panels); everything else follows at the next
+    snapshot tick, so a key press never waits for maps, plots and tables to redraw.
     """
 
     def on_mount(self):
@@ -22,8 +24,9 @@ class SectionScreen(Screen):
         self.watch(self.app, "selected", self._selected_changed, init=False)
 
     def _selected_changed(self, selected):
-        self._last = {}  # show the newly selected vehicle everywhere at once
-        self._fleet_changed(self.app.fleet)
+        self._last = {}  # every panel shows the newly selected vehicle at the next tick
+        if self.is_current:
+            self.show_selected(self.selected_view(self.app.fleet))
 
     def on_screen_resume(self):
         self._last = {}
@@ -52,3 +55,6 @@ class SectionScreen(Screen):
 
     def show_fleet(self, views, selected):
         """Update the widgets from a new snapshot (override)."""
+
+    def show_selected(self, view):
+        """Show a newly selected vehicle's `view` (or None) where that is cheap (override)."""

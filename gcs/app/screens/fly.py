@@ -58,6 +58,10 @@ class FlyScreen(SectionScreen):
     def vehicle_chosen(self, event):
         self.app.select_vehicle(event.system_id)
 
+    def show_selected(self, view):
+        # the flight panel at once; list marker, map track and plots at the next tick
+        self.query_one(FlightPanel).view = view
+
     def show_fleet(self, views, selected):
         view = self.selected_view(views)
         self.query_one(FlightPanel).view = view

@@ -85,6 +85,7 @@ class MissionScreen(SectionScreen):
         kwargs = {"mav_type": view.mav_type} if view is not None else {}
         report = self.app.session.save_mission(path, **kwargs)
         error.update("" if report.ok else report.text)
+        self.query_one("#mission-path", Input).set_class(not report.ok, "-invalid")
 
     # --- editing ---------------------------------------------------------------------
     @on(DataTable.RowHighlighted, "#mission-table")

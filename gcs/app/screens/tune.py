@@ -1,14 +1,23 @@
 """`TuneScreen`: excitation (system identification) and gain tuning.
 
 The excitation form offers what the selected vehicle flies (helicopter roll, pitch,
-yaw at angle, rate or mixer level and collective; plane aileron, elevator, rudder
-and altitude), with the magnitude's unit for the chosen axis. It is checked by the
+yaw at angle, rate or mixer level and collective; plane aileron and elevator at angle,
+rate or mixer level, rudder at rate or mixer level, and altitude; the input levels come
+from `gcs.excitation.input_levels`, starting at `default_level`: the helicopter's rate
+loop, the plane's mixer), with the magnitude's unit for the chosen axis. It is checked by the
 same `ExcitationSpec` rules as ``gcs excite``; Start asks for confirmation (the
 aircraft moves), then `gcs.excitation.run_excitation` runs in a worker, the progress
 bar follows the vehicle's clock and the outcome (finished, or aborted with the
 vehicle's reason) is shown here and in the messages log. Abort sends aux 184 low.
-Afterwards the on-board log can be downloaded. Gains load from a .param file, are
-shown as a diff with the vehicle's values and are uploaded after confirmation.
+Afterwards the on-board log can be downloaded (the destination is checked first).
+
+An identified-model file (``gcs ident --out``) loads into a summary (order, poles and
+zeros, DC gain, bandwidth, fit, W2hat). Gains load from a .param file and are shown as
+a diff with the vehicle's values. A state-space controller file (``gcs synth``'s export,
+a ``<P>_CRC`` set) goes through ``gcs tune upload``'s flow (`gcs.tune_command`): after
+confirmation its values are staged with echo verification, the CRC is committed and
+``<P>_ACTIVE`` read back, or the vehicle's refusal shown; other gains are set after
+confirmation.
 """
 
 from textual import on, work
@@ -16,16 +25,17 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import (Button, DataTable, Footer, Header, Input, Label, ProgressBar,
                              Select, Static)
 
+from gcs.app.model_summary import model_summary
 from gcs.app.screens.base import SectionScreen
 from gcs.app.screens.confirm_arm import ConfirmScreen
-from gcs.app.session import in_flight
-from gcs.app.validation import InputError, parse_excitation
+from gcs.app.session import Report, in_flight
+from gcs.app.validation import InputError, parse_excitation, parse_output_path
 from gcs.app.widgets.messages_panel import MessagesPanel
 from gcs.app.widgets.param_table import format_param
 from gcs.excitation import (HELI_AXES, PLANE_AXES, SIGNAL_TYPES, ExcitationSpecError,
-                            input_levels, magnitude_unit, resolve_axis)
+                            default_level, input_levels, magnitude_unit, resolve_axis)
 
-__all__ = ["TuneScreen", "EXCITATION_FIELDS", "NOT_AVAILABLE", "NOT_FLYING"]
+__all__ = ["TuneScreen", "EXCITATION_FIELDS", "NOT_AVAILABLE", "NOT_FLYING", "NO_MODEL"]
 
 # numeric fields of the excitation form, (name, label, default) in form rows; a blank
 # fade takes the default of gcs.excitation.ExcitationSpec
@@ -37,6 +47,7 @@ _ROWS = (("magnitude",), ("f_start", "f_stop"), ("duration", "fade_in", "fade_ou
 _DEFAULT_MAGNITUDE = {"deg": "5", "deg/s": "10", "-1..1": "0.05", "m": "5", "": "10"}
 NOT_AVAILABLE = "excitation is not available on this vehicle yet (it has no SID_* parameters)"
 NOT_FLYING = "excitation needs a flying vehicle (armed, in the air, holding position)"
+NO_MODEL = "no model loaded (an identified model: gcs ident --out FILE)"
 
 
 def _show(value):
@@ -98,15 +109,22 @@ class TuneScreen(SectionScreen):
                     yield Button("Download log", id="exc-download", disabled=True)
                     yield Input(placeholder="save log to (default: current directory)",
                                 id="exc-log-out")
+                yield Label("", id="exc-log-error", classes="error")
             with Vertical(id="tuning", classes="panel"):
                 yield Label("identified model", classes="title")
-                yield Static("no model identified yet", id="model-summary")
+                with Horizontal(classes="buttons"):
+                    yield Input(placeholder="model .json (gcs ident --out)", id="model-file")
+                    yield Button("Load model", id="model-load")
+                yield Label("", id="model-error", classes="error")
+                yield Static(NO_MODEL, id="model-summary")
                 yield Label("gains", classes="title")
-                yield Input(placeholder="gains .param file", id="gains-file")
+                yield Input(placeholder="gains or controller .param file", id="gains-file")
                 with Horizontal(classes="buttons"):
                     yield Button("Load gains", id="gains-load")
                     yield Button("Upload gains", id="gains-upload", disabled=True)
+                    yield ProgressBar(total=100, show_eta=False, id="gains-progress")
                 yield Label("", id="gains-error", classes="error")
+                yield Label("", id="gains-status")
                 yield DataTable(id="gains-table", cursor_type="row")
         yield MessagesPanel(id="tune-messages", classes="small")
         yield Footer()
@@ -114,6 +132,9 @@ class TuneScreen(SectionScreen):
     def on_mount(self):
         super().on_mount()
         self.gains = {}
+        self.plan = None    # a state-space controller to commit (gcs.tune_command.UploadPlan)
+        self.target = None  # the vehicle the loaded gains were compared with
+        self.model = None   # the loaded gcs.ident.model_file.ModelFile
         table = self.query_one("#gains-table", DataTable)
         for name in ("gain", "vehicle", "new"):
             table.add_column(name, key=name)
@@ -125,6 +146,10 @@ class TuneScreen(SectionScreen):
             self.heli = view.is_copter
             axes = HELI_AXES if self.heli else PLANE_AXES
             self.query_one("#exc-axis", Select).set_options([(a, a) for a in axes])
+            # the new type's first axis at its default level (axis_changed keeps it)
+            level = self.query_one("#exc-level", Select)
+            level.set_options([(x, x) for x in input_levels(axes[0], self.heli)])
+            level.value = default_level(axes[0], self.heli)
 
     def form_texts(self):
         """Field name → text of the excitation form."""
@@ -136,9 +161,11 @@ class TuneScreen(SectionScreen):
 
     @on(Select.Changed, "#exc-axis")
     def axis_changed(self, event):
+        if event.value not in (HELI_AXES if self.heli else PLANE_AXES):
+            return  # posted before the vehicle type changed: its options are gone
         level = self.query_one("#exc-level", Select)
         levels = input_levels(event.value, self.heli) or ("rate",)
-        keep = level.value if level.value in levels else ("rate" if "rate" in levels else levels[0])
+        keep = level.value if level.value in levels else (default_level(event.value, self.heli) or levels[0])
         level.set_options([(x, x) for x in levels])
         level.value = keep
         level.disabled = len(levels) < 2
@@ -238,7 +265,9 @@ class TuneScreen(SectionScreen):
     @on(Button.Pressed, "#exc-download")
     @work(exclusive=True, group="excitation-log")
     async def download_log(self):
-        out = self.query_one("#exc-log-out", Input).value.strip() or None
+        out = self.check_log_out()
+        if out is False:
+            return  # a destination the log could not be saved to: nothing is downloaded
         bar = self.query_one("#exc-progress", ProgressBar)
 
         def progress(done, total):
@@ -250,48 +279,157 @@ class TuneScreen(SectionScreen):
         self._status(report.text)
         self.app.show_report(report)
 
-    @on(Button.Pressed, "#gains-load")
-    def load_gains(self):
-        error = self.query_one("#gains-error", Label)
-        path = self.query_one("#gains-file", Input).value.strip()
-        if not path:
-            error.update("enter a file name")
-            return
-        report = self.app.session.read_param_file(path)
-        self.query_one("#gains-file", Input).set_class(not report.ok, "-invalid")
-        if not report.ok:
-            error.update(report.text)
-            return
-        params = self.app.session.params(self.app.selected)
-        if not params:
-            error.update("download the parameters first (params section)")
-            return
-        diffs = self.app.session.diff_params(self.app.selected, report.value)
+    @on(Input.Submitted, "#exc-log-out")
+    def check_log_out(self):
+        """The log destination (None: the current directory), or False with an inline error."""
+        field = self.query_one("#exc-log-out", Input)
+        error = self.query_one("#exc-log-error", Label)
+        try:
+            out = parse_output_path(field.value, "save log to")
+        except InputError as exc:
+            field.add_class("-invalid")
+            error.update(str(exc))
+            return False
+        field.remove_class("-invalid")
+        error.update("")
+        return None if out is None else str(out)
+
+    @on(Input.Changed, "#exc-log-out, #model-file, #gains-file")
+    def file_field_changed(self, event):
+        event.input.remove_class("-invalid")
+        errors = {"exc-log-out": "#exc-log-error", "model-file": "#model-error",
+                  "gains-file": "#gains-error"}
+        self.query_one(errors[event.input.id], Label).update("")
+
+    # --- identified model ------------------------------------------------------------
+    @on(Button.Pressed, "#model-load")
+    @on(Input.Submitted, "#model-file")
+    def load_model(self):
+        """Read the model file and show its summary (a bad file: inline error, the last
+        good model stays shown)."""
+        field = self.query_one("#model-file", Input)
+        error = self.query_one("#model-error", Label)
+        path = field.value.strip()
+        report = (self.app.session.read_model_file(path) if path
+                  else Report(False, "enter a model file name (gcs ident --out FILE)"))
+        field.set_class(not report.ok, "-invalid")
+        error.update("" if report.ok else report.text)
+        if report.ok:
+            self.model = report.value
+            self.query_one("#model-summary", Static).update(model_summary(report.value, path))
+
+    # --- gains and controllers -------------------------------------------------------
+    def _gains_progress(self, done, total):
+        if done >= total or self.every("gains-progress", 0.1):
+            self.query_one("#gains-progress", ProgressBar).update(total=max(total, 1),
+                                                                  progress=done)
+
+    def _show_diffs(self, diffs):
         table = self.query_one("#gains-table", DataTable)
         table.clear()
         for d in diffs:
             table.add_row(d.name, _show(d.right), _show(d.left), key=d.name)
+
+    @on(Button.Pressed, "#gains-load")
+    @on(Input.Submitted, "#gains-file")
+    @work(exclusive=True, group="gains")
+    async def load_gains(self):
+        """Read the file and diff it with the vehicle; a controller file is checked as
+        ``gcs tune upload`` checks it and diffed against a fresh parameter download."""
+        error = self.query_one("#gains-error", Label)
+        status = self.query_one("#gains-status", Label)
+        field = self.query_one("#gains-file", Input)
+        upload = self.query_one("#gains-upload", Button)
+        self.gains, self.plan = {}, None
+        upload.disabled = True
+        self._show_diffs([])
+        status.update("")
+        path = field.value.strip()
+        session = self.app.session
+        report = session.read_param_file(path) if path else Report(False, "enter a file name")
+        # a checksummed set (<P>_CRC) is a state-space controller: gcs tune upload's checks
+        if report.ok and any(name.endswith("_CRC") for name in report.value):
+            report = session.read_controller_file(path)
+            controller = report.value
+        else:
+            controller = None
+        field.set_class(not report.ok, "-invalid")
+        error.update("" if report.ok else report.text)
+        if not report.ok:
+            return
+        self.target = sysid = self.app.selected
+        if sysid is None:
+            error.update("no vehicle selected")
+            return
+        if controller is not None:
+            status.update(f"{report.text}: reading vehicle {sysid}'s parameters")
+            planned = await session.plan_controller(sysid, controller,
+                                                    progress=self._gains_progress)
+            if not planned.ok:
+                status.update("")
+                error.update(planned.text)
+                return
+            plan = planned.value
+            self._show_diffs(plan.diffs)
+            self.plan = plan
+            active = controller.active_name
+            default = " (the default loop)" if plan.active == 0 else ""
+            status.update(f"{report.text}: {planned.text}; flying now {active} = "
+                          f"{_show(plan.active)}{default}")
+            upload.disabled = False  # even with nothing to write: the commit may still be due
+            return
+        params = session.params(sysid)
+        if not params:
+            error.update("download the parameters first (params section)")
+            return
+        diffs = session.diff_params(sysid, report.value)
+        self._show_diffs(diffs)
         unknown = sorted(set(report.value) - set(params))
         self.gains = {d.name: d.left for d in diffs if d.right is not None}
         text = f"{len(self.gains)} gains differ"
         if unknown:
             text += f"; unknown on the vehicle: {', '.join(unknown)}"
-        error.update(text)
-        self.query_one("#gains-upload", Button).disabled = not self.gains
+        status.update(text)
+        upload.disabled = not self.gains
 
     @on(Button.Pressed, "#gains-upload")
     @work(exclusive=True, group="gains")
     async def upload_gains(self):
+        """After confirmation: commit the controller (``gcs tune upload``'s steps) or set
+        the gains; the vehicle's answer is shown either way."""
+        sysid = self.target
+        error = self.query_one("#gains-error", Label)
+        status = self.query_one("#gains-status", Label)
+        upload = self.query_one("#gains-upload", Button)
+        if self.plan is not None:
+            plan, cf = self.plan, self.plan.file
+            names = ", ".join(list(plan.changes)[:6]) + (" ..." if len(plan.changes) > 6 else "")
+            if not await self.app.push_screen_wait(ConfirmScreen(
+                    f"Write {len(plan.changes)} values to vehicle {sysid} ({names or 'none'}) and "
+                    f"commit the {cf.prefix[:-1]} controller, CRC {cf.crc}? The controller it "
+                    "flies changes.", "Commit")):
+                self.app.show_report_text("controller upload cancelled")
+                return
+            upload.disabled = True
+            self.plan = None  # what the vehicle holds changes now: load again to diff again
+            status.update(f"writing {len(plan.changes)} values, then {cf.commit_name} = {cf.crc}")
+            report = await self.app.session.commit_controller(sysid, plan,
+                                                              progress=self._gains_progress)
+            status.update(report.text if report.ok else "not committed")
+            error.update("" if report.ok else report.text)
+            self.app.show_report(report)
+            return
         if not self.gains:
             return
         lines = ", ".join(f"{k}={format_param(v)}" for k, v in list(self.gains.items())[:6])
         if not await self.app.push_screen_wait(ConfirmScreen(
-                f"Upload {len(self.gains)} gains to vehicle {self.app.selected}? {lines}",
-                "Upload")):
+                f"Upload {len(self.gains)} gains to vehicle {sysid}? {lines}", "Upload")):
             return
-        report = await self.app.session.set_params(self.app.selected, dict(self.gains))
-        self.query_one("#gains-error", Label).update(report.text)
+        report = await self.app.session.set_params(sysid, dict(self.gains),
+                                                   progress=self._gains_progress)
+        status.update(report.text if report.ok else "")
+        error.update("" if report.ok else report.text)
         self.app.show_report(report)
         if report.ok:
             self.gains = {}
-            self.query_one("#gains-upload", Button).disabled = True
+            upload.disabled = True

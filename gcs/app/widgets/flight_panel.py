@@ -1,11 +1,14 @@
 """`FlightPanel`: the selected vehicle's flight state; marked stale when the link is silent."""
 
-from rich.table import Table
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
 __all__ = ["FlightPanel", "format_value"]
+
+# column widths of the panel's two label/value pairs: fixed, because the panel repaints
+# at the telemetry tick and a rich Table measuring its cells costs ~10x a plain Text
+_LABEL, _VALUE = 9, 24
 
 
 def format_value(value, fmt="{:.1f}", unit=""):
@@ -48,9 +51,6 @@ class FlightPanel(Widget):
         """The panel's renderable for a view (None: waiting)."""
         if v is None:
             return Text("waiting for a vehicle...", style="dim")
-        grid = Table.grid(padding=(0, 1))
-        for _ in range(4):
-            grid.add_column()
         armed = Text("ARMED", style="bold yellow") if v.armed else Text("disarmed", style="green")
         mission = "-"
         if v.mission_current is not None:
@@ -85,6 +85,16 @@ class FlightPanel(Widget):
             ("link", f"{v.loss_percent:.1f}% loss {v.rate:.0f}/s", "heard",
              "-" if v.age == float("inf") else f"{v.age:.1f} s ago"),
         ]
-        for a, b, c, d in rows:
-            grid.add_row(Text(a, style="dim"), b, Text(c, style="dim"), d)
-        return grid
+        text = Text(no_wrap=True, overflow="ellipsis")
+        for k, (a, b, c, d) in enumerate(rows):
+            if k:
+                text.append("\n")
+            text.append(a.ljust(_LABEL), style="dim")
+            b = b if isinstance(b, Text) else Text(str(b))
+            if c or d:
+                b.pad_right(max(0, _VALUE - b.cell_len))
+            text.append_text(b)
+            if c or d:
+                text.append(c.ljust(_LABEL), style="dim")
+                text.append_text(d if isinstance(d, Text) else Text(str(d)))
+        return text

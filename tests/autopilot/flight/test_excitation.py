@@ -4,6 +4,9 @@ The logged input (SIDD.Targ, read back with pymavlink's DFReader) is compared wi
 each signal's defining formula (tests/autopilot/flight/sysid_reference.py, written
 apart from the code: ArduPilot's chirp.cpp ported line by line, the thesis's sweep,
 the doublet, the 3-2-1-1) at the exact signal time (SIDD.TimeUS − SIDS.TimeUS).
+The plane flies its mixer, altitude-reference, pitch-angle and roll-rate inputs from
+level flight; helicopter and plane aborts on the attitude and height limits are
+checked to fade the injected input out (a raised cosine, step by step) and to recover.
 Figures are printed (run with ``-s``).
 """
 
@@ -15,12 +18,15 @@ import pytest
 from autopilot.flight.excitation import (Chirp, Doublet, LinearSweep, PulseTrain, MULTISTEP_3211,
                                          SystemIdSetup, build_signal, check_setup, sid_params)
 from autopilot.flight.parameters import flight_param_groups
+from autopilot.flight.sysid import ABORT_FADE_TIME
 from autopilot.interface import Outcome
 from autopilot.params import ParamStore
 from autopilot.runner import Runner, RunnerConfig
 
 from tests.autopilot.flight import sysid_reference as ref
 from tests.autopilot.flight.helpers import home_item, waypoint
+
+pytestmark = pytest.mark.timeout(180)  # the module fixtures fly minutes of simulated time in lockstep
 
 LOITER, SYSTEMID, ALT_HOLD = 5, 25, 2
 TOLERANCE = 1e-6  # of the magnitude
@@ -116,8 +122,40 @@ def test_sid_axis_values_are_per_vehicle():
     heli = {s.name: s for s in sid_params("heli")}
     plane = {s.name: s for s in sid_params("plane")}
     assert set(heli["SID_AXIS"].values) == {0, *range(1, 14)}
-    assert set(plane["SID_AXIS"].values) == {0, 20, 21, 22, 23}
+    assert set(plane["SID_AXIS"].values) == {0, *range(20, 29)}
     assert heli["SID_AXIS"].check(14) is not None  # ArduPilot's position axes are not offered
+
+
+def _plane_store(**values):
+    store = ParamStore(flight_param_groups("plane"))
+    for name, value in values.items():
+        store.set(name, value, persist=False)
+    return store
+
+
+@pytest.mark.parametrize("change, params, words", [
+    (dict(axis=24, magnitude=50.0), {}, "SID_MAGNITUDE 50 deg beyond the limit 45 deg of axis 24 (Input Roll Angle) "
+                                        "set by ROLL_LIMIT_DEG"),
+    (dict(axis=25, magnitude=21.0), {}, "limit 20 deg of axis 25 (Input Pitch Angle) set by PTCH_LIM_MAX_DEG"),
+    (dict(axis=25, magnitude=16.0), dict(PTCH_LIM_MIN_DEG=-15.0), "limit 15 deg of axis 25 (Input Pitch Angle) "
+                                                                  "set by PTCH_LIM_MIN_DEG"),
+    (dict(axis=26, magnitude=80.0), {}, "limit 75 deg/s of axis 26 (Rate Roll) set by RLL2SRV_RMAX"),
+    (dict(axis=27, magnitude=40.0), dict(PTCH2SRV_RMAX_DN=30.0), "limit 30 deg/s of axis 27 (Rate Pitch) set by "
+                                                                 "PTCH2SRV_RMAX_DN"),
+    (dict(axis=28, magnitude=100.0), {}, "limit 95.493 deg/s of axis 28 (Rate Yaw) set by SURF_RUD_MAX / "
+                                         "YAW2SRV_DAMP"),
+    (dict(axis=28, magnitude=1.0), dict(YAW2SRV_DAMP=0.0), "set by YAW2SRV_DAMP 0 (the yaw damper is off)"),
+    (dict(axis=21, magnitude=1.5), {}, "limit 1 of axis 21 (Mixer Elevator) set by the full surface travel"),
+    (dict(axis=13), {}, "SID_AXIS 13 is not an axis of this plane"),
+])
+def test_plane_magnitude_limits_name_the_loop_limit(change, params, words):
+    problem = check_setup(_setup(**change), "plane", _plane_store(**params), 100.0)
+    assert problem is not None and words in problem, problem
+
+
+def test_plane_angle_and_rate_axes_accept_magnitudes_within_the_limits():
+    for axis, magnitude in ((24, 45.0), (25, 20.0), (26, 75.0), (27, 45.0), (28, 95.0)):
+        assert check_setup(_setup(axis=axis, magnitude=magnitude), "plane", _plane_store(), 100.0) is None
 
 
 # ---------------------------------------------------------------- flown: helicopter
@@ -241,11 +279,6 @@ def hover(tmp_path_factory):
     runner.close()
 
 
-def _run_until_idle(runner, timeout):
-    fc = runner.flight
-    assert runner.run_until(lambda r: not fc.sysid.active, timeout=timeout, check_every=0.01)
-
-
 def test_systemid_refused_when_landed(tmp_path):
     runner = Runner(RunnerConfig(frame="heli", links=(), lockstep=True, seed=3))
     fc = runner.flight
@@ -292,22 +325,69 @@ def _recovered(hover, previous):
     return lean
 
 
+def _abort_and_fade(runner, injected, timeout):
+    """Step until the run aborts, then through its fade-out.
+
+    Returns [(time since the abort, signal time, injected value)], one per control step
+    from the abort's step to the first step without input; `injected()` reads the value
+    the controllers are given (in the axis unit).
+    """
+    fc = runner.flight
+    end = runner.time + timeout
+    while fc.sysid.active and not fc.sysid.result and runner.time < end:
+        runner.step(1)
+    assert fc.sysid.result.startswith("aborted"), fc.sysid.result
+    aborted = fc.time
+    fade = [(0.0, fc.sysid.time, injected())]
+    while fc.sysid.active and runner.time < end:
+        runner.step(1)
+        fade.append((fc.time - aborted, fc.sysid.time, injected()))
+    assert not fc.sysid.active
+    return fade
+
+
+def _check_fade(fade, v, dt=0.01):
+    """The input after an abort is the signal times a raised cosine falling to zero over
+    ABORT_FADE_TIME, one step at a time, never a step to zero; returns the largest change
+    between steps (of the magnitude)."""
+    a = v["magnitude"]
+    assert len(fade) == round(ABORT_FADE_TIME / dt) + 1
+    assert fade[-1][0] == pytest.approx(ABORT_FADE_TIME) and fade[-1][2] == 0.0
+    for elapsed, t, value in fade[:-1]:
+        window = 0.5 + 0.5 * math.cos(math.pi * elapsed / ABORT_FADE_TIME)
+        want = window * ref.reference(v["type"], t, a, v["f_start_hz"], v["f_stop_hz"], v["t_rec"],
+                                      v["t_fade_in"], v["t_fade_out"])
+        assert abs(value - want) <= TOLERANCE * a, (elapsed, value, want)
+    values = [value for _, _, value in fade]
+    assert abs(values[-2]) <= 1e-3 * a  # almost nothing left when the input stops
+    biggest = max(abs(b - c) for b, c in zip(values, values[1:])) / a
+    assert biggest < 0.1
+    return biggest
+
+
 def test_lean_limit_aborts_fades_and_recovers(hover):
     fc = hover.flight
-    _start(hover, axis=2, magnitude=20.0, f_start_hz=0.3, f_stop_hz=1.0, abort_ang=8.0)
+    values = dict(axis=2, type=0, magnitude=20.0, f_start_hz=0.3, f_stop_hz=1.0, t_rec=15.0, t_fade_in=1.0,
+                  t_fade_out=1.0, abort_ang=8.0)
+    _start(hover, **values)
     t0 = hover.time
-    _run_until_idle(hover, 20.0)
+    fade = _abort_and_fade(hover, lambda: fc.sysid.sample, 20.0)
     assert fc.sysid.result.startswith("aborted: lean")
     assert hover.time - t0 < 10.0
-    print(f"\nlean abort after {hover.time - t0:.2f} s: {fc.sysid.result}")
+    step = _check_fade(fade, values)
+    print(f"\nlean abort after {hover.time - t0:.2f} s: {fc.sysid.result}; faded out over {fade[-1][0]:.2f} s, "
+          f"largest change per step {step:.3f} of the magnitude")
     _recovered(hover, LOITER)
 
 
 def test_altitude_limit_aborts_and_recovers(hover):
     fc = hover.flight
-    _start(hover, axis=13, magnitude=0.25, f_start_hz=0.2, f_stop_hz=1.0, t_rec=20.0, abort_alt=0.5)
-    _run_until_idle(hover, 25.0)
+    values = dict(axis=13, type=0, magnitude=0.25, f_start_hz=0.2, f_stop_hz=1.0, t_rec=20.0, t_fade_in=1.0,
+                  t_fade_out=1.0, abort_alt=0.5)
+    _start(hover, **values)
+    fade = _abort_and_fade(hover, lambda: fc.sysid.sample, 25.0)
     assert "height change" in fc.sysid.result and "SID_ABORT_ALT 0.5" in fc.sysid.result
+    _check_fade(fade, values)
     _recovered(hover, LOITER)
 
 
@@ -350,6 +430,11 @@ def _airborne(tmp_path, seed=7):
 
 PLANE_ELEVATOR = dict(axis=21, type=0, magnitude=0.1, f_start_hz=0.3, f_stop_hz=3.0, t_rec=20.0,
                       t_fade_in=2.0, t_fade_out=1.0, abort_ang=0.0, abort_alt=30.0)
+PLANE_LOOP_RUNS = [  # name, SID_* values: the attitude loops' inputs, from level flight in AUTO
+    ("pitch angle chirp", dict(PLANE_ELEVATOR, axis=25, magnitude=5.0)),
+    ("roll rate linear sweep", dict(PLANE_ELEVATOR, axis=26, type=1, magnitude=20.0, f_start_hz=0.4,
+                                    f_stop_hz=2.5, t_rec=15.0)),
+]
 
 
 @pytest.fixture(scope="module")
@@ -371,6 +456,23 @@ def plane_runs(tmp_path_factory):
         pitch.append(fc.nav.pitch)
     out.update(elevator_mode=(mode, fc.mode.mode_number), elevator_result=fc.sysid.result,
                elevator_pitch=np.degrees(np.array(pitch)), elevator_dh=fc.height_above_home() - h0)
+    # the attitude loops' inputs, on the same straight leg
+    out["loop_runs"] = []
+    for name, values in PLANE_LOOP_RUNS:
+        runner.run_for(5.0)
+        _set_sid(runner, **values)
+        mode, h0 = fc.mode.mode_number, fc.height_above_home()
+        start = fc.aux_function(184, 2)
+        attitude, offsets = [], []
+        while fc.sysid.active and runner.time < 200.0:
+            runner.step(1)
+            attitude.append((fc.nav.roll, fc.nav.pitch, *fc.nav.rates))
+            offsets.append((*fc.pilot.attitude.angle_offset, *fc.pilot.attitude.rate_offset))
+        runner.run_for(0.1)
+        out["loop_runs"].append(dict(name=name, start=start, modes=(mode, fc.mode.mode_number),
+                                     result=fc.sysid.result, dh=fc.height_above_home() - h0,
+                                     attitude=np.degrees(np.array(attitude)), offsets=np.degrees(np.array(offsets)),
+                                     after=(*fc.pilot.attitude.angle_offset, *fc.pilot.attitude.rate_offset)))
     # altitude-reference sweep in LOITER (TECS flies the height)
     assert fc.set_mode(12).ok
     runner.run_for(40.0)  # onto the circle
@@ -414,8 +516,34 @@ def test_plane_altitude_reference_sweep_moves_the_height(plane_runs):
     print(f"\nplane altitude-reference sweep ±5 m: height {h.min():.1f}..{h.max():.1f} m")
     assert r["altitude_start"].ok and r["altitude_result"] == "finished" and r["altitude_mode"] == 12
     assert np.ptp(h) > 4.0
-    sids, sidd = r["segments"][1]
+    sids, sidd = r["segments"][1 + len(PLANE_LOOP_RUNS)]
     assert sids.Ax == 23 and max(abs(m.Targ) for m in sidd) == pytest.approx(5.0, rel=0.02)
+
+
+@pytest.mark.parametrize("index", range(len(PLANE_LOOP_RUNS)), ids=[n for n, _ in PLANE_LOOP_RUNS])
+def test_plane_attitude_loop_inputs_from_level_flight(plane_runs, index):
+    """Pitch-angle and roll-rate inputs reach the attitude loops and end back in AUTO."""
+    r, (name, values) = plane_runs["loop_runs"][index], PLANE_LOOP_RUNS[index]
+    roll, pitch, p, q, _ = r["attitude"].T
+    column = {25: 1, 26: 2}[values["axis"]]  # angle_offset (bank, pitch), rate_offset (p, q, r), deg
+    injected = r["offsets"][:, column]
+    others = np.delete(r["offsets"], column, axis=1)
+    print(f"\nplane {name}: roll {roll.min():.1f}..{roll.max():.1f} deg, pitch {pitch.min():.1f}.."
+          f"{pitch.max():.1f} deg, p {np.ptp(p):.0f} deg/s, q {np.ptp(q):.0f} deg/s peak to peak, height "
+          f"change {r['dh']:+.1f} m")
+    assert r["start"].ok and r["result"] == "finished"
+    assert r["modes"] == (10, 10)  # AUTO before and after
+    assert np.max(np.abs(injected)) == pytest.approx(values["magnitude"], rel=0.02) and not others.any()
+    assert r["after"] == (0.0,) * 5  # cleared at the end
+    if values["axis"] == 25:
+        assert np.ptp(pitch) > values["magnitude"] and np.ptp(roll) < 3.0
+    else:
+        assert np.ptp(p) > values["magnitude"] and np.max(np.abs(roll)) < 30.0
+    assert abs(r["dh"]) < 10.0
+    sids, sidd = plane_runs["segments"][1 + index]
+    assert sids.Ax == values["axis"]
+    worst = _check_segment(sids, sidd, values)
+    print(f"plane {name}: max |SIDD.Targ - formula| = {worst:.2e} of the magnitude over {len(sidd)} samples")
 
 
 def test_plane_mode_change_aborts(plane_runs):
@@ -433,3 +561,75 @@ def test_plane_refusals_name_the_reason(tmp_path):
     assert result.outcome == Outcome.DENIED and "SID_AXIS 23" in result.reason and "LOITER" in result.reason
     assert not fc.sysid.active
     runner.close()
+
+
+# ---------------------------------------------------------------- flown: plane aborts
+@pytest.fixture(scope="module")
+def cruise(tmp_path_factory):
+    """A plane in AUTO on a long straight leg at its start height (level flight)."""
+    runner = _airborne(tmp_path_factory.mktemp("plane_abort_logs"), seed=9)
+    fc = runner.flight
+    assert fc.set_mission([home_item(fc.home), waypoint(fc.home, 8000.0, 0.0, fc.height_above_home())]).ok
+    assert fc.set_mode(10).ok
+    runner.run_for(10.0)
+    yield runner
+    runner.close()
+
+
+def _plane_recovered(runner, height):
+    """Back in level flight on the leg in AUTO at its height (TECS and L1 took over again)."""
+    fc = runner.flight
+    worst_roll = 0.0
+    end = runner.time + 40.0
+    while runner.time < end:
+        runner.step(10)
+        worst_roll = max(worst_roll, abs(math.degrees(fc.nav.roll)))
+        if abs(fc.height_above_home() - height) < 3.0 and abs(fc.pilot.crosstrack_error()) < 3.0 \
+                and abs(math.degrees(fc.nav.roll)) < 3.0:
+            break
+    else:
+        raise AssertionError(f"not back on the leg: height {fc.height_above_home() - height:+.1f} m, cross-track "
+                             f"{fc.pilot.crosstrack_error():.1f} m, roll {math.degrees(fc.nav.roll):.1f} deg")
+    settled = runner.time
+    runner.run_for(5.0)  # and stays there
+    assert abs(fc.height_above_home() - height) < 2.0 and abs(math.degrees(fc.nav.roll)) < 3.0
+    assert fc.mode.mode_number == 10 and fc.armed and not fc.landed and not fc.sysid.active
+    assert worst_roll <= fc.params.get("ROLL_LIMIT_DEG") + 1.0  # the recovery banks within the limit
+    assert fc.pilot.attitude.angle_offset == (0.0, 0.0) and fc.pilot.attitude.rate_offset == (0.0, 0.0, 0.0)
+    return fc.height_above_home() - height, settled
+
+
+PLANE_ABORTS = [  # name, SID_* values, the angle_offset entry injected, words of the abort reason
+    ("roll limit", dict(axis=24, type=0, magnitude=30.0, f_start_hz=0.2, f_stop_hz=1.0, t_rec=20.0, t_fade_in=1.0,
+                        t_fade_out=1.0, abort_ang=12.0, abort_alt=30.0), 0, ("roll", "beyond 12 deg")),
+    ("height limit", dict(axis=25, type=1, magnitude=10.0, f_start_hz=0.1, f_stop_hz=0.5, t_rec=30.0,
+                          t_fade_in=1.0, t_fade_out=1.0, abort_ang=0.0, abort_alt=3.0), 1,
+     ("height change", "beyond SID_ABORT_ALT 3 m")),
+]
+
+
+@pytest.mark.parametrize("name, values, entry, words", PLANE_ABORTS, ids=[a[0] for a in PLANE_ABORTS])
+def test_plane_limit_aborts_fade_and_recover(cruise, name, values, entry, words):
+    """SID_ABORT_ANG and SID_ABORT_ALT: the input fades out, AUTO flies on and levels off."""
+    fc = cruise.flight
+    _set_sid(cruise, **values)
+    height, t0 = fc.height_above_home(), cruise.time
+    assert fc.aux_function(184, 2).ok
+    fade = _abort_and_fade(cruise, lambda: math.degrees(fc.pilot.attitude.angle_offset[entry]), values["t_rec"])
+    assert all(w in fc.sysid.result for w in words), fc.sysid.result
+    assert any(f"SystemID aborted: {words[0]}" in text for _, _, text in fc.messages)
+    step = _check_fade(fade, values)
+    dh, settled = _plane_recovered(cruise, height)
+    print(f"\nplane {name}: {fc.sysid.result} after {fade[0][1]:.2f} s; faded over {fade[-1][0]:.2f} s "
+          f"(largest change per step {step:.3f} of the magnitude); level on the leg at its height "
+          f"{settled - t0:.1f} s after the start, then {dh:+.1f} m from it")
+
+
+def test_plane_attitude_inputs_refused_in_manual(cruise):
+    fc = cruise.flight
+    _set_sid(cruise, **dict(PLANE_ELEVATOR, axis=27, magnitude=10.0))
+    assert fc.set_mode(0).ok
+    result = fc.aux_function(184, 2)
+    assert result.outcome == Outcome.DENIED and "SID_AXIS 27" in result.reason and "MANUAL" in result.reason
+    assert not fc.sysid.active
+    assert fc.set_mode(10).ok

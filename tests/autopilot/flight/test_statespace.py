@@ -1,4 +1,5 @@
-"""The on-board state-space controller slot: exact dynamics, hand-overs, commits, guard."""
+"""The on-board state-space controller slot: exact dynamics, hand-overs, commits, guard,
+and the plane's reference climb-rate feed-forward ``SSC_FF`` (2-DOF)."""
 
 import math
 import re
@@ -33,7 +34,7 @@ def f32(x):
     return np.asarray(x, dtype=np.float32).astype(float)
 
 
-def values_for(A, B, C, D, umin, umax, dt=DT, prefix="SSC_"):
+def values_for(A, B, C, D, umin, umax, dt=DT, prefix="SSC_", ff=None):
     """The parameter set a ground station writes (float32 values, CRC, no COMMIT)."""
     A, B, C, D = f32(A), f32(B).ravel(), f32(C).ravel(), float(f32(D).ravel()[0])
     n = A.shape[0]
@@ -44,7 +45,9 @@ def values_for(A, B, C, D, umin, umax, dt=DT, prefix="SSC_"):
     dt, umin, umax = (float(f32(v)) for v in (dt, umin, umax))
     vals.update({f"{prefix}ORDER": n, f"{prefix}DT": dt, f"{prefix}D": D, f"{prefix}UMIN": umin,
                  f"{prefix}UMAX": umax})
-    vals[f"{prefix}CRC"] = param_crc(n, dt, A.tolist(), B, C, D, umin, umax)
+    if ff is not None:
+        vals[f"{prefix}FF"] = ff = float(f32(ff))
+    vals[f"{prefix}CRC"] = param_crc(n, dt, A.tolist(), B, C, D, umin, umax, ff or 0.0)
     return vals
 
 
@@ -320,3 +323,62 @@ def test_heli_slot_with_the_p_gain_flies_exactly_like_the_default_angle_loop():
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
     assert set(fc.pilot.ssc.loops) == {"roll", "pitch"}
 
+
+
+def test_feed_forward_is_in_the_checksum_and_flies_only_once_committed():
+    import control as ct
+
+    from gcs.synth.export import controller_params
+
+    A, B, C, D = stable_matrices()
+    plain = values_for(A, B, C, D, -0.3, 0.3)
+    # FF = 0 keeps the checksum every 1-DOF set always had; any other FF changes it
+    assert values_for(A, B, C, D, -0.3, 0.3, ff=0.0)["SSC_CRC"] == plain["SSC_CRC"]
+    two = values_for(A, B, C, D, -0.3, 0.3, ff=0.0182)
+    assert two["SSC_CRC"] != plain["SSC_CRC"]
+    exported = controller_params(ct.ss(A, B, C, D, DT), -0.3, 0.3, ff=0.0182)
+    assert exported["SSC_CRC"] == two["SSC_CRC"] and exported["SSC_FF"] == two["SSC_FF"]
+    assert "SSC_FF" not in controller_params(ct.ss(A, B, C, D, DT), -0.3, 0.3)
+    plane = Plane()
+    plane.upload(plain)
+    first = plane.slot.active
+    assert first.ff == 0.0
+    # staging FF alone changes nothing that flies, and the old CRC no longer commits it
+    plane.store.set("SSC_FF", two["SSC_FF"], persist=False)
+    assert plane.slot.active is first
+    plane.store.set("SSC_COMMIT", 0, persist=False)
+    plane.store.set("SSC_COMMIT", plain["SSC_CRC"], persist=False)
+    assert "CRC mismatch" in plane.texts[-1] and plane.slot.active is first
+    plane.upload(two)
+    assert plane.slot.active.ff == pytest.approx(0.0182, rel=1e-6) and plane.slot.previous is first
+    ctrl, problem = check_staged({**two, "SSC_FF": math.nan}, "SSC_", DT, "SSC")
+    assert ctrl is None and problem == "SSC: order 3 but FF is nan"
+    # the helicopter's angle loops have no reference rate: no SSH_FF
+    assert "SSH_FF" not in ParamStore(flight_param_groups("heli")) and "SSC_FF" in plane.store
+
+
+def test_feed_forward_adds_the_climb_rate_term_bumplessly_and_within_the_limits():
+    plane = Plane()
+    A, B, C, D = stable_matrices()
+    ff = 0.02
+    plane.upload(values_for(A, B, C, D, -0.5, 0.5, ff=ff))
+    ff = plane.slot.active.ff
+    rng = np.random.default_rng(5)
+    e = np.concatenate([[0.0], 0.1 * rng.normal(size=300)])
+    v = 4.0 * np.sin(np.arange(e.size) * 0.02) + 0.5
+    # engaged at rest (e = 0) flying exactly the feed-forward: the state starts at zero
+    u = [plane.slot.step("altitude", x, ff * v[0], DT, -1.0, 1.0, reference_rate=r) for x, r in zip(e, v)]
+    _, y, _ = signal.dlsim((f32(A), f32(B), f32(C), f32(D), DT), e)
+    np.testing.assert_allclose(u, y.ravel() + ff * v, rtol=1e-9, atol=1e-12)
+    # a hand-over while climbing: the first output is what flew, feed-forward included
+    plane.slot.disengage()
+    first = plane.slot.step("altitude", 1.5, 0.123, DT, -1.0, 1.0, reference_rate=4.5)
+    assert first == pytest.approx(0.123, abs=1e-9)
+    # from rest, a climb rate beyond what the limits allow is clamped; the feed-forward never
+    # enters the state, so the output is back at once when the rate is
+    plane.slot.disengage()
+    assert plane.slot.step("altitude", 0.0, 0.0, DT, -1.0, 1.0, reference_rate=0.0) == 0.0
+    outs = [plane.slot.step("altitude", 0.0, 0.0, DT, -1.0, 1.0, reference_rate=50.0) for _ in range(200)]
+    assert outs[0] == outs[-1] == 0.5 and plane.slot.loops["altitude"].saturated
+    back = plane.slot.step("altitude", 0.0, 0.0, DT, -1.0, 1.0, reference_rate=0.0)
+    assert back == pytest.approx(0.0, abs=1e-12)

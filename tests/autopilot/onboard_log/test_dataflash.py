@@ -2,6 +2,7 @@
 
 import io
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -13,6 +14,8 @@ from pymavlink import DFReader
 from autopilot.onboard_log import MESSAGES, DataFlashWriter, LogStore
 from autopilot.onboard_log.dataflash import FORMAT_CHARS, LOG_UNITS
 from autopilot.runner import Runner, RunnerConfig
+
+pytestmark = pytest.mark.timeout(90)
 
 UNITS = dict(LOG_UNITS)
 SAMPLE = {  # raw values per format character
@@ -146,16 +149,50 @@ def test_mavlogdump_reads_every_message_with_units(flown_log, tmp_path):
     types = subprocess.run([sys.executable, script, "--show-types", str(path)], capture_output=True,
                            text=True, timeout=300)
     assert types.returncode == 0, types.stderr
-    for kind in ("ATT", "RATE", "IMU", "GPS", "BARO", "RCOU", "CTUN", "MODE", "PARM", "MSG", "SIDS", "SIDD"):
+    names = [fmt.name for fmt in MESSAGES]
+    assert set(names) == {"ATT", "RATE", "IMU", "GPS", "BARO", "RCOU", "CTUN", "MODE", "PARM", "MSG", "SIDS",
+                          "SIDD"}
+    for kind in names:
         assert kind in types.stdout.split(), kind
-    dump = subprocess.run([sys.executable, script, "--verbose", "--types", "SIDD,ATT,GPS,BARO,MODE", str(path)],
-                          capture_output=True, text=True, timeout=300)
-    assert dump.returncode == 0, dump.stderr
-    out = dump.stdout
-    assert "Traceback" not in dump.stderr
+    # every record type, at most one a second of each (PARM, MSG, MODE all); --reduce-rate
+    # drops the first record of a type, so the single SIDS is dumped on its own
+    out = ""
+    for selection in (["--reduce-rate", "1"], ["--types", "SIDS"]):
+        dump = subprocess.run([sys.executable, script, "--verbose", *selection, str(path)],
+                              capture_output=True, text=True, timeout=300)
+        assert dump.returncode == 0 and "Traceback" not in dump.stderr, dump.stderr
+        out += dump.stdout
+    records = _verbose_records(out)
+    for fmt in MESSAGES:
+        assert records.get(fmt.name), f"no {fmt.name} in the verbose dump"
+        lines = records[fmt.name][0]
+        assert [line.split(":", 1)[0] for line in lines] == list(fmt.columns), fmt.name
+        for line, label, unit_id, char in zip(lines, fmt.columns, fmt.units, fmt.format):
+            if unit_id == "-":
+                continue
+            unit = UNITS[unit_id]
+            # the unit after the value: as FMTU names it, with the multiplier's prefix
+            # (``µs``, ``cm/s/s``) unless the format character scales itself (c, e, L)
+            ending = rf" (\S*|[0-9.e+-]+ ){re.escape(unit)}" if char not in "cCeEL" else f" {re.escape(unit)}"
+            if unit.startswith("rad"):
+                ending += r" \(\S+ " + re.escape(unit.replace("rad", "deg")) + r"\)"
+            assert re.search(ending + "$", line), (fmt.name, label, line)
     for needle in ("F: ", "Hz", "Gx: ", "deg/s", "Az: ", "m/s/s", "Roll: ", "deg", "Lat: ", "deglatitude",
-                   "Press: ", "Pa", "Mode: 25"):
+                   "Press: ", "Pa", "Mode: 25", "C1: ", " us", "GyrX: ", "rad/s", "ThO: ", "Name: SID_AXIS",
+                   "Message: SystemID Finished"):
         assert needle in out, needle
+
+
+def _verbose_records(text):
+    """mavlogdump --verbose output as {type: [[field lines of one record], ...]}."""
+    records, current = {}, None
+    for line in text.splitlines():
+        if line.startswith("    ") and current is not None:
+            current.append(line.strip())
+        elif ": " in line and not line.startswith(" "):
+            current = []
+            records.setdefault(line.rsplit(": ", 1)[1].strip(), []).append(current)
+    return records
 
 
 def test_store_crc32_is_zlibs(flown_log):

@@ -12,6 +12,8 @@ from autopilot.onboard_log import LogStore
 
 from tests.autopilot.mavlink.helpers import FakeClock, Outbox, from_gcs
 
+pytestmark = pytest.mark.timeout(60)
+
 HEADER = struct.Struct("<HBBBBBBI")
 
 

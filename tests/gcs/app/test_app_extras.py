@@ -11,6 +11,9 @@ from gcs.app.headless import run_demo
 from gcs.app.screens.help import HelpScreen
 from tests.gcs.app.conftest import APP_SIZE, wait_for
 
+# every test, including those without their own marker (closer markers win)
+pytestmark = pytest.mark.timeout(90)
+
 
 @pytest.mark.timeout(60)
 def test_help_palette_and_text_capture(app_session):

@@ -136,8 +136,16 @@ def test_fly_a_mission_from_the_app(app_session, autopilot, tmp_path):
                            or "item 3/" in str(status.render()), 60, "mission progress")
             await wait_for(pilot, lambda: "▶" in row_text(mission_table, "2")
                            or "▶" in row_text(mission_table, "3"), 5, "current item marked")
-            # and it lands at the end (LAND item): disarmed on the ground
-            await wait_for(pilot, lambda: not app.selected_view().armed, 90, "landed, disarmed")
+            # and it lands at the end (LAND item): disarmed on the ground, not in the air
+            landed = await wait_for(pilot, lambda: not app.selected_view().armed
+                                    and app.selected_view(), 90, "landed, disarmed")
+            assert landed.altitude_relative is not None, landed
+            assert abs(landed.altitude_relative) < 0.5, landed.altitude_relative
+            on_ground = mavlink.MAV_LANDED_STATE_ON_GROUND
+            # EXTENDED_SYS_STATE and HEARTBEAT are separate messages: allow one period
+            await wait_for(pilot, lambda: app.selected_view().landed_state == on_ground, 2,
+                           f"landed state ON_GROUND (was {landed.landed_state})")
+            assert abs(app.selected_view().altitude_relative) < 0.5
             await pilot.press("f1")
             await wait_for(pilot, lambda: app.current_mode == "fly", 5, "fly section")
             await pilot.pause(0.6)

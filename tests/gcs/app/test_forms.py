@@ -47,6 +47,22 @@ def text_of(widget):
     return str(widget.render())
 
 
+def unwritable(tmp_path, name):
+    """Two paths no file can be written to: under a missing directory, under a file."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    return tmp_path / "no-such-dir" / name, a_file / name
+
+
+async def path_refused(pilot, field, button, error, words, path):
+    """Type `path`, press `button`: `words` and the path inline, the field marked."""
+    field.value = str(path)
+    await click(pilot, button)
+    await wait_for(pilot, lambda: words in text_of(error), 5, f"{words!r} for {path}")
+    assert str(path) in text_of(error) and field.has_class("-invalid")
+    assert not path.exists()
+
+
 async def started(pilot, app):
     await wait_for(pilot, lambda: app.selected_view() is not None
                    and app.selected_view().home is not None, 20, "the vehicle")
@@ -243,6 +259,8 @@ def test_mission_form_and_files_reject_bad_input(app_session, tmp_path):
         await wait_for(pilot, lambda: form.seq == 1, 5, "item 1 in the form")
         before = list(app.session.mission_items)
         for name, text in (("x", "123"), ("x", "abc"), ("y", "200"), ("param1", "1,5"),
+                           ("param2", "abc"), ("param2", ""), ("param3", "1e999"),
+                           ("param3", "-inf"), ("param4", "0x10"), ("param4", "1 2"),
                            ("command", "FROBNICATE"), ("frame", "999"), ("z", "")):
             form.load(app.session.mission_items[1])
             form.query_one(f"#item-{name}", Input).value = text
@@ -261,11 +279,16 @@ def test_mission_form_and_files_reject_bad_input(app_session, tmp_path):
         await wait_for(pilot, lambda: text_of(form.query_one("#item-error", Label)), 5, "ok")
         assert app.session.mission_items[1].z == 15.0
         assert "changed" in text_of(form.query_one("#item-error", Label))
+        # saving where no file can be written: inline error, the field marked, no file
+        for out in unwritable(tmp_path, "x.plan") + unwritable(tmp_path, "x.waypoints"):
+            await path_refused(pilot, path_field, "#mission-save", error, "cannot save mission",
+                               out)
         # saving as .plan and reading it back keeps the edit
         out = tmp_path / "edited.plan"
         path_field.value = str(out)
         await click(pilot, "#mission-save")
-        await pilot.pause()
+        await wait_for(pilot, lambda: out.exists(), 5, "the saved file")
+        assert text_of(error) == "" and not path_field.has_class("-invalid")
         path_field.value = str(out)
         await click(pilot, "#mission-load")
         await pilot.pause()
@@ -324,13 +347,43 @@ def test_tuning_forms_validate_and_refuse_a_landed_vehicle(app_session, tmp_path
         assert NOT_AVAILABLE not in text_of(error)
         assert any(NOT_FLYING in e.text for e in app.session.log)
         assert not isinstance(app.screen, ConfirmScreen)
+        # the log destination is checked before anything is downloaded
+        a_file = unwritable(tmp_path, "x")[1].parent
+        log_out = screen.query_one("#exc-log-out", Input)
+        log_error = screen.query_one("#exc-log-error", Label)
+        for bad in (a_file / "logs", a_file / "sub" / "x.bin"):
+            log_out.value = str(bad)
+            log_out.focus()
+            await pilot.press("enter")
+            await wait_for(pilot, lambda: f"{a_file} is not a directory" in text_of(log_error), 5,
+                           f"error for {bad}")
+            assert log_out.has_class("-invalid")
+        # Download is enabled after an excitation run (here: as if one had ended); a bad
+        # destination refuses the download before any LOG_REQUEST is sent
+        download = screen.query_one("#exc-download", Button)
+        download.disabled = False
+        log_out.value = str(a_file / "logs")
+        await click(pilot, "#exc-download")
+        await wait_for(pilot, lambda: "is not a directory" in text_of(log_error), 5,
+                       "download refused")
+        assert log_out.has_class("-invalid")
+        log_out.value = str(tmp_path / "new" / "logs")  # created when saved: accepted
+        await pilot.pause()
+        assert not log_out.has_class("-invalid") and text_of(log_error) == ""
+        log_out.focus()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert not log_out.has_class("-invalid") and text_of(log_error) == ""
+        download.disabled = True
         gains_error = screen.query_one("#gains-error", Label)
         screen.query_one("#gains-file", Input).value = str(tmp_path / "nope.param")
         await click(pilot, "#gains-load")
-        await pilot.pause()
-        assert "cannot read parameters" in text_of(gains_error)
+        await wait_for(pilot, lambda: "cannot read parameters" in text_of(gains_error), 5,
+                       "gains file error")
         assert screen.query_one("#gains-upload", Button).disabled
+        assert screen.query_one("#gains-file", Input).has_class("-invalid")
         assert "PARAM_SET" not in kinds(sent)
+        assert not [k for k in kinds(sent) if k.startswith("LOG_REQUEST")]
         assert [m for m in sent if m.get_type() == "COMMAND_LONG"
                 and m.command != mavlink.MAV_CMD_REQUEST_MESSAGE] == []
 
@@ -345,7 +398,15 @@ def test_tlog_recording_and_replay(app_session, tmp_path):
         await wait_for(pilot, lambda: app.current_mode == "logs", 5, "logs section")
         screen = app.screen
         status = screen.query_one("#tlog-status", Label)
-        screen.query_one("#tlog-path", Input).value = str(tmp_path)
+        tlog_path = screen.query_one("#tlog-path", Input)
+        tlog_error = screen.query_one("#tlog-error", Label)
+        # a directory that does not exist, a "directory" that is a file: inline errors
+        for bad in unwritable(tmp_path, "x.tlog"):
+            await path_refused(pilot, tlog_path, "#tlog-record", tlog_error, "cannot record", bad)
+            assert app.session.recording is None and "not recording" in text_of(status)
+        tlog_path.value = str(tmp_path)
+        await pilot.pause()
+        assert text_of(tlog_error) == "" and not tlog_path.has_class("-invalid")
         await click(pilot, "#tlog-record")
         await wait_for(pilot, lambda: ".tlog" in text_of(status) and "KiB" in text_of(status)
                        and not text_of(status).endswith("(0.0 KiB)"), 10, "file and size")
@@ -363,6 +424,8 @@ def test_tlog_recording_and_replay(app_session, tmp_path):
             screen.query_one("#replay-speed", Input).value = speed
             await click(pilot, "#replay-start")
             await wait_for(pilot, lambda: words in text_of(error), 5, f"error for {replay}")
+            wrong = "#replay-speed" if speed == "fast" else "#replay-path"
+            assert screen.query_one(wrong, Input).has_class("-invalid"), replay
         screen.query_one("#replay-speed", Input).value = "5"
         await click(pilot, "#replay-start")
         await wait_for(pilot, lambda: any("replaying" in e.text for e in app.session.log), 15,

@@ -79,3 +79,24 @@ def test_paper_eq20_controller_sign_and_crossover(paper):
     assert ct.poles(ct.feedback(-L, 1)).real.max() < 0
     rep = verify_design(paper["P0"], K, GateSpec())
     assert not rep["stable"].passed
+
+
+def test_export_with_the_feed_forward_and_its_checksum(tmp_path):
+    Kd = discretize_controller(ct.ss(ct.tf([0.05, 0.01], [1.0, 0.002])), DT)
+    plain = controller_params(Kd, -0.26, 0.26)
+    two = controller_params(Kd, -0.26, 0.26, ff=0.0182)
+    assert "SSC_FF" not in plain and two["SSC_FF"] == pytest.approx(0.0182, rel=1e-7)
+    assert list(two)[-2:] == ["SSC_FF", "SSC_CRC"]
+    # FF = 0 written explicitly keeps the 1-DOF checksum; a non-zero FF is appended to the bytes
+    assert controller_params(Kd, -0.26, 0.26, ff=0.0)["SSC_CRC"] == plain["SSC_CRC"]
+    vals = [two[k] for k in ("SSC_ORDER", "SSC_DT", "SSC_A00", "SSC_B0", "SSC_C0", "SSC_D", "SSC_UMIN",
+                             "SSC_UMAX", "SSC_FF")]
+    crc = zlib.crc32(b"".join(struct.pack("<f", v) for v in vals))
+    assert (crc - (1 << 32) if crc >= 1 << 31 else crc) == two["SSC_CRC"] != plain["SSC_CRC"]
+    with pytest.raises(SynthesisError, match="feed-forward gain nan is not finite"):
+        controller_params(Kd, -0.26, 0.26, ff=float("nan"))
+    # a refused report writes nothing, feed-forward or not
+    rep = verify_design(ct.tf([1.0], [1.0, 1.0]), ct.ss(ct.tf([-5.0], [1.0])), GateSpec())
+    with pytest.raises(GateFailure):
+        export_controller(tmp_path / "k.param", Kd, rep, -0.26, 0.26, ff=0.0182)
+    assert not (tmp_path / "k.param").exists()

@@ -5,7 +5,9 @@
   staircase with the 1 − cosine gust, against the batched simulator flying the same
   controller on the same reference: the error figures agree — so the batch is not a
   different aircraft. The emulator runs its own flight code (TECS autothrottle, attitude
-  loops, guard, 400 Hz physics) with the truth estimator and its pitot noise.
+  loops, guard, 400 Hz physics) with the truth estimator and its pitot noise. The 2-DOF
+  set (``SSC_FF``: the climb-rate feed-forward on the slot's shaped reference) is flown
+  the same way against the batch's 2-DOF law.
 * A run's figures are the same alone, in a batch, or in a different batch order.
 """
 
@@ -76,10 +78,13 @@ def test_batch_flies_the_emulators_aircraft(capsys):
     from gcs.synth.export import controller_params
 
     pd = read_design()
-    (robust, *_), _ = paper_controllers()
+    (robust, robust2, *_), _ = paper_controllers()
     params = controller_params(pd.discrete(), -pd.kappa, pd.kappa)
+    params2 = controller_params(pd.discrete(), -pd.kappa, pd.kappa, ff=pd.K_FF)
+    assert "SSC_FF" not in params and params2["SSC_FF"] == robust2.ff > 0.0
     results = {}
-    for name, ctrl, p in (("default (TECS)", DefaultLoop(), None), ("robust via SSC_*", robust, params)):
+    for name, ctrl, p in (("default (TECS)", DefaultLoop(), None), ("robust via SSC_*", robust, params),
+                          ("2-DOF via SSC_*", robust2, params2)):
         results[name] = (_batch_figures(ctrl), _emulator_figures(p))
     with capsys.disabled():
         for name, (b, e) in results.items():
@@ -91,9 +96,11 @@ def test_batch_flies_the_emulators_aircraft(capsys):
         assert b["max_error"] == pytest.approx(e["max_error"], rel=0.15, abs=0.3), name
         assert b["rms_error"] == pytest.approx(e["rms_error"], rel=0.15, abs=0.05), name
         assert b["max_elevator"] == pytest.approx(e["max_elevator"], rel=0.15, abs=0.02), name
-    # and the two controllers differ by more than the batch/emulator difference
-    (bt, et), (br, er) = results.values()
+    # and the controllers differ by more than the batch/emulator difference
+    (bt, et), (br, er), (b2, e2) = results.values()
     assert abs(bt["rms_error"] - br["rms_error"]) > abs(bt["rms_error"] - et["rms_error"])
+    assert abs(br["rms_error"] - b2["rms_error"]) > max(abs(br["rms_error"] - er["rms_error"]),
+                                                        abs(b2["rms_error"] - e2["rms_error"]))
 
 
 @pytest.mark.timeout(120)
@@ -106,8 +113,8 @@ def test_a_run_is_the_same_alone_or_in_any_batch():
     setup = dataclasses.replace(built.setup, duration=6.0)
     mc = dataclasses.replace(s.monte_carlo, gust_start=(1.0, 3.0))
     s = dataclasses.replace(s, monte_carlo=mc)
-    (robust, preview, _tuned, kalman), _ = paper_controllers()
-    for ctrl in (robust, kalman, DefaultLoop()):
+    (robust, robust2, _preview, _tuned, kalman), _ = paper_controllers()
+    for ctrl in (robust, robust2, kalman, DefaultLoop()):
         together = simulate(setup, ctrl, draws(s, range(5))).figures
         apart = [simulate(setup, ctrl, draws(s, [i])).figures for i in (3, 0)]
         reordered = simulate(setup, ctrl, draws(s, [4, 2, 1])).figures

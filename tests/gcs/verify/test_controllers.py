@@ -33,8 +33,11 @@ def _check(ctrl, **kw):
 def test_the_cached_designs_fit(controllers):
     for c in controllers:
         _check(c)
-    robust = controllers[0]
+    robust, robust2 = controllers[:2]
     assert robust.order <= 9 and np.all(np.abs(np.linalg.eigvals(robust.A)) < 1)
+    # the 2-DOF law: the same feedback plus the design's climb-rate feed-forward
+    assert robust.ff == 0.0 and robust2.ff == pytest.approx(read_design().K_FF, rel=1e-6)
+    assert np.array_equal(robust.A, robust2.A) and robust2.D == robust.D
 
 
 @pytest.mark.parametrize("change, words", [
@@ -61,6 +64,7 @@ def test_robust_dimension_stability_and_plant_mismatches(controllers):
         (dataclasses.replace(c, A=np.eye(10), B=np.ones(10), C=np.ones(10)), "above the slot's 9"),
         (dataclasses.replace(c, A=1.01 * np.eye(n)), "unstable controller"),
         (dataclasses.replace(c, A=np.full((n, n), np.nan)), "finite"),
+        (dataclasses.replace(controllers[1], ff=math.inf), "feed-forward gain inf must be finite"),
         # the sign flipped: the controller no longer stabilises the plant it was designed for
         (dataclasses.replace(c, C=-np.asarray(c.C), D=-c.D), "does not stabilise the plant"),
     ]:
@@ -69,14 +73,14 @@ def test_robust_dimension_stability_and_plant_mismatches(controllers):
 
 
 def test_preview_mismatches(controllers):
-    p = controllers[1]
+    p = controllers[2]
     with pytest.raises(ControllerMismatch, match="must equal the 0.01 s control period"):
         _check(dataclasses.replace(p, dt=0.02))
     with pytest.raises(ControllerMismatch, match="K1 must be"):
         _check(dataclasses.replace(p, K1=np.ones((1, 3))))
     with pytest.raises(ControllerMismatch, match="K2 has"):
         _check(dataclasses.replace(p, K2=np.ones(5)))
-    k = controllers[3]
+    k = controllers[4]
     with pytest.raises(ControllerMismatch, match="observer gain"):
         _check(dataclasses.replace(k, L=np.ones(2)))
 

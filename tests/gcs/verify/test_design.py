@@ -18,6 +18,8 @@ def _freq(sys, w):
 def test_design_file_round_trip_and_strict_reading(tmp_path):
     pd = read_design()
     assert pd.design["w3_corner"] == PAPER_DESIGN.w3_corner and "PASS" in pd.gate and "FAIL" not in pd.gate
+    assert pd.K_FF == pytest.approx(pd.info["feedforward_share"] * pd.info["feedforward_inverse"])
+    assert 0 < pd.info["feedforward_share"] <= 1
     path = tmp_path / "d.json"
     write_design(path, pd)
     assert read_design(path) == pd
@@ -27,6 +29,11 @@ def test_design_file_round_trip_and_strict_reading(tmp_path):
     with pytest.raises(VerifyError, match="'extra'.*unknown field"):
         read_design(path)
     doc.pop("extra")
+    ff = doc.pop("K_FF")         # a design file from before the 2-DOF law: refused, named
+    path.write_text(json.dumps(doc))
+    with pytest.raises(VerifyError, match="'K_FF'.*missing"):
+        read_design(path)
+    doc["K_FF"] = ff
     doc["format"] = "other"
     path.write_text(json.dumps(doc))
     with pytest.raises(VerifyError, match="not a skyloop-altitude-design file"):
@@ -47,6 +54,9 @@ def test_redoing_the_design_reproduces_the_cached_one_and_the_emulators_plant(ca
     assert np.max(np.abs(p_f / p_c - 1)) < 0.02
     k_c, k_f = _freq(cached.discrete(), w), _freq(fresh.discrete(), w)
     assert np.max(np.abs(k_f / k_c - 1)) < 0.05, np.max(np.abs(k_f / k_c - 1))
+    # and the 2-DOF law's climb-rate feed-forward, gated on the linear step and the nonlinear plane
+    assert fresh.K_FF == pytest.approx(cached.K_FF, rel=0.02) and fresh.K_FF > 0
+    assert "PASS ff_peak_control" in fresh.gate and "PASS nonlinear" in fresh.gate
     # the same closed-loop chirp flown by the emulator identifies the same plant
     P_emu = identify(sweep(seed=3))[0]
     P_batch = identify(sweep_batch())[0]

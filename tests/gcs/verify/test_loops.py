@@ -123,3 +123,55 @@ def test_tecs_matches_the_emulators_tecs(store, follow):
             assert (pitch[i], thr[i]) == pytest.approx((out.pitch, out.throttle), abs=1e-10), (k, i)
             if not follow:
                 assert batch.hgt_ref[i] == pytest.approx(out.height_demand, abs=1e-10)
+
+
+def test_the_batch_state_space_law_is_the_slots_with_the_feed_forward(store):
+    """The 2-DOF ``SSC_*`` law, batch vs on-board slot, on the same errors and climb-rate references.
+
+    The design's set (feedback and ``SSC_FF``) is committed into the plane's slot as a
+    ground station writes it; every vehicle of the batch gets its own sequence, with the
+    feed-forward driving the output into both pitch limits (anti-windup) and a non-zero
+    climb rate at the hand-over (the bumpless start accounts for the feed-forward).
+    """
+    from autopilot.flight.control.statespace import StateSpaceSlot
+    from gcs.synth.export import controller_params
+    from gcs.verify.design import paper_controllers, read_design
+    from gcs.verify.reference import Reference
+
+    pd = read_design()
+    robust2 = paper_controllers()[0][1]
+    loops = PlaneLoopParams()
+    lo, hi = math.radians(loops.tecs.pitch_min), math.radians(loops.tecs.pitch_max)
+    rng = np.random.default_rng(7)
+    steps = 1500
+    errors = np.cumsum(rng.normal(0, 0.15, (steps, N)), axis=0)
+    rates = 5.0 * np.sin(np.arange(steps)[:, None] * 0.01 * np.array([0.7, 1.3, 2.9])[None, :]
+                         + np.array([0.4, 1.5, -2.0])[None, :])
+    trim = np.array([0.05, 0.02, 0.08])
+    flat = np.zeros(steps + 2)
+    runtime = robust2.runtime(N, loops, Reference("time", 0.0, DT, flat, flat), DT, trim, np.full(N, 0.6))
+    f = _flight(9)
+    runtime.start(_sig(f, 0), flat[:N], trim, np.full(N, 0.6), errors[0], rates[0])
+    slots = []
+    for _ in range(N):
+        own = ParamStore(flight_param_groups("plane"))
+        own.set("SSC_GRD_TIME", 0.0, persist=False)   # open loop: the guard (not the law) would revert
+        params = controller_params(pd.discrete(), -pd.kappa, pd.kappa, ff=pd.K_FF)
+        for name, value in params.items():
+            own.set(name, value, persist=False)
+        own.set("SSC_COMMIT", params["SSC_CRC"], persist=False)
+        slot = StateSpaceSlot(own, "SSC_", ("altitude",))
+        assert slot.active is not None and slot.active.ff == robust2.ff
+        slots.append(slot)
+    low = np.zeros(N, bool)
+    high = np.zeros(N, bool)
+    for k in range(steps):
+        u = runtime.pitch(k, errors[k], rates[k])
+        for i, slot in enumerate(slots):
+            ref = slot.step("altitude", errors[k, i], trim[i], DT, lo, hi, reference_rate=rates[k, i])
+            assert u[i] == pytest.approx(ref, abs=1e-9), (k, i)
+        if k == 0:
+            np.testing.assert_allclose(u, trim, atol=1e-9)      # bumpless, feed-forward included
+        low |= u <= runtime.lo
+        high |= u >= runtime.hi
+    assert low.any() and high.any() and (low | high).all()

@@ -3,6 +3,14 @@
 The quick test flies a shortened staircase (the mechanism: identical runs, table, plots);
 the slow ones fly the shipped 300 s scenarios and hold the issue's claims that the
 numbers support (the table and `bench/paper.py` report every claim, held or not).
+
+The robust controller flies twice: 1-DOF on the height error, and 2-DOF with the
+design's climb-rate feed-forward (``SSC_FF``). The feed-forward removes most of the
+staircase's tracking lag, but the claim "robust below preview with gust and noise" does
+not hold for either: under the disturbance the robust laws' largest error is the gust's
+own (≈ 4.2 m, set by the feedback's disturbance rejection, which a reference
+feed-forward cannot change), above the preview's (3.76 m, reached on a step); the
+acceptance test asserts that mechanism instead of the unmet claim.
 """
 
 import dataclasses
@@ -21,8 +29,8 @@ from gcs.verify.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def designs():
-    (robust, preview, tuned, kalman), design = paper_controllers()
-    return dict(robust=robust, preview=preview, tuned=tuned, kalman=kalman, design=design)
+    (robust, robust2, preview, tuned, kalman), design = paper_controllers()
+    return dict(robust=robust, robust2=robust2, preview=preview, tuned=tuned, kalman=kalman, design=design)
 
 
 @pytest.mark.timeout(300)
@@ -42,6 +50,7 @@ def test_short_comparison_table_and_plots(designs, tmp_path):
         assert np.array_equal(r.trace["reference"], cmp.rows[0].trace["reference"])
     claims = acceptance(cmp)
     assert [c for c, _, _ in claims][0].startswith("robust max |e| < 10 m")
+    assert not any("2-DOF" in c for c, _, _ in claims)       # only the laws flown are claimed
     paths = comparison_figures(cmp, tmp_path)
     assert {p.name for p in paths} == {f"{k}_{c}.png" for k in ("tracking", "error", "effort")
                                        for c in ("calm", "disturbed")}
@@ -53,19 +62,39 @@ def test_short_comparison_table_and_plots(designs, tmp_path):
 @pytest.mark.timeout(1800)
 def test_paper_staircase_acceptance(designs, capsys):
     s = load_scenario("paper_staircase")
-    cmp = compare(s, (DefaultLoop(), designs["robust"], designs["preview"]))
+    one, two = designs["robust"], designs["robust2"]
+    assert one.ff == 0.0 and two.ff > 0.0 and np.array_equal(one.A, two.A)   # the same feedback
+    cmp = compare(s, (DefaultLoop(), one, two, designs["preview"]))
+    claims = acceptance(cmp)
     with capsys.disabled():
         print("\n" + format_table(cmp))
-        for claim, holds, numbers in acceptance(cmp):
+        for claim, holds, numbers in claims:
             print(f"  [{'yes' if holds else 'NO '}] {claim}: {numbers}")
-    rob = cmp.row("statespace", True).figures
-    assert rob["max_error"] < 10.0                       # the paper: < 20 m
-    assert rob["max_elevator"] <= 0.6 and rob["saturated_time"] == 0.0
-    assert rob["max_error"] < cmp.row("default", True).figures["max_error"]
-    assert np.isfinite(rob["recovery_time"])
-    # without disturbance the preview controller tracks the staircase better (as the paper reports)
-    calm_rob, calm_prev = cmp.row("statespace", False).figures, cmp.row("preview", False).figures
-    assert calm_prev["max_error"] < calm_rob["max_error"] and calm_prev["rms_error"] < calm_rob["rms_error"]
+    assert sum("2-DOF" in c for c, _, _ in claims) == len(claims) // 2    # both laws held to every claim
+    prev, prev_calm = cmp.row("preview", True).figures, cmp.row("preview", False).figures
+    for ctrl in (one, two):
+        rob = cmp.row(ctrl.name, True).figures
+        assert rob["max_error"] < 10.0                       # the paper: < 20 m
+        assert rob["max_elevator"] <= 0.6 and rob["saturated_time"] == 0.0
+        assert rob["max_error"] < cmp.row("default", True).figures["max_error"]
+        assert np.isfinite(rob["recovery_time"])
+        # without disturbance the preview controller tracks the staircase better (as the paper reports)
+        calm = cmp.row(ctrl.name, False).figures
+        assert prev_calm["max_error"] < calm["max_error"] and prev_calm["rms_error"] < calm["rms_error"]
+    # the feed-forward takes the staircase's tracking lag away: calm, and away from the gust
+    calm1, calm2 = cmp.row(one.name, False).figures, cmp.row(two.name, False).figures
+    assert calm2["max_error"] < 0.9 * calm1["max_error"] and calm2["rms_error"] < 0.8 * calm1["rms_error"]
+    dist1, dist2 = cmp.row(one.name, True), cmp.row(two.name, True)
+    assert dist2.figures["rms_error"] < dist1.figures["rms_error"]
+    # ... but under gust and noise each robust law's largest error is the gust's, which a
+    # reference feed-forward cannot reduce: away from the gust the 2-DOF law stays below the
+    # preview's largest error (whether its maximum does is the claim acceptance() reports)
+    t = dist2.trace["t"]
+    gust = (t >= s.gust.start_time) & (t <= s.gust.start_time + s.metrics.recovery_window)
+    for row in (dist1, dist2):
+        e = np.abs(row.trace["error"])
+        assert e[gust].max() == pytest.approx(row.figures["max_error"]) and e[~gust].max() < e[gust].max()
+    assert np.abs(dist2.trace["error"][~gust]).max() < prev["max_error"]
 
 
 @pytest.mark.slow

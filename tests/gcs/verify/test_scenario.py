@@ -128,11 +128,13 @@ def test_gcs_bench_paper_and_montecarlo_run(tmp_path, capsys):
     assert gcs_main(["bench", "paper", "--duration", "4", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "robust (mixed H2/Hinf)" in out and "preview (Np 600)" in out and "gust+noise" in out
+    assert "robust 2-DOF (+ climb-rate FF)" in out and "robust 2-DOF (+ climb-rate FF) max |e| < 10 m" in out
     assert "scaled by 25/172" in out and "0.009 m^2/Hz" in out
     assert len(list(tmp_path.glob("*.png"))) == 6
-    assert gcs_main(["bench", "montecarlo", "--duration", "3", "--runs", "3", "--out", str(tmp_path)]) == 0
+    assert gcs_main(["bench", "montecarlo", "--duration", "3", "--runs", "3", "--controller", "robust-2dof",
+                     "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "3 runs of paper_staircase flown by robust" in out and "p95" in out
+    assert "3 runs of paper_staircase flown by robust 2-DOF (+ climb-rate FF)" in out and "p95" in out
     assert (tmp_path / "montecarlo_paper_staircase.png").exists()
     assert gcs_main(["bench", "paper", "--duration", "9999"]) == 2
     assert "--duration must be in" in capsys.readouterr().err

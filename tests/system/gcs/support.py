@@ -32,12 +32,13 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.mission_item import MissionItem, is_global_frame, renumber
-from tests.system.harness import wait_until  # one condition wait for both harnesses
+from tests.system.harness import PREARM_BIT, wait_until  # one condition wait for both harnesses
 
 __all__ = [
     "mavlink", "REPO", "SPEEDUP", "MONITOR_SYSID", "free_udp_port", "wait_until",
     "Monitor", "AutopilotProcess", "run_gcs", "make_mission", "mission_differences",
     "f32", "offset", "heli_mission", "plane_mission", "home_of", "wire_values", "message_values",
+    "arm_when_ready",
 ]
 
 REPO = Path(__file__).resolve().parents[3]
@@ -288,6 +289,14 @@ class AutopilotProcess:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+
+
+def arm_when_ready(vehicle, timeout=30.0):
+    """Arm a `gcs.api` vehicle once its SYS_STATUS says the pre-arm checks pass (the
+    estimator has converged), rather than retrying the command."""
+    vehicle.wait_for(lambda s: bool(s.sensors_healthy is not None and s.sensors_healthy & PREARM_BIT),
+                     timeout, "the pre-arm checks to pass")
+    vehicle.arm()
 
 
 def run_gcs(*args, timeout=60.0, cwd=None):

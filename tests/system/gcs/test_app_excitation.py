@@ -164,7 +164,8 @@ def test_tune_screen_offers_a_plane_its_axes(autopilot):
                            "the plane's axes")
             unit = screen.query_one("#exc-unit", Label)
             level = screen.query_one("#exc-level", Select)
-            assert _text(unit) == "-1..1" and level.disabled
+            # the aileron at its default level, the mixer (it also offers angle and rate)
+            assert _text(unit) == "-1..1" and level.value == "mixer" and not level.disabled
             assert screen.query_one("#exc-magnitude", Input).value == "0.05"
             axis.value = "altitude"
             await wait_for(pilot, lambda: _text(unit) == "m", 5, "the altitude unit")
