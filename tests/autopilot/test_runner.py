@@ -15,6 +15,8 @@ from autopilot.interface import MissionItem
 from autopilot.runner import BatteryModel, Runner, RunnerConfig, parse_home, parse_wind
 from sim.errors import SimConfigError
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def test_lockstep_mission_speed():
     """How many times faster than real time a whole heli mission flies (printed, not asserted)."""

@@ -14,6 +14,8 @@ from autopilot.runner import DEFAULT_HOME, Runner, RunnerConfig
 from autopilot.swarm import (Swarm, SwarmConfig, SwarmConfigError, grid_placement, load_placement,
                              vehicle_links)
 
+pytestmark = pytest.mark.timeout(120)
+
 
 # -- placement -------------------------------------------------------------------------
 @pytest.mark.timeout(10)

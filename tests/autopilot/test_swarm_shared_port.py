@@ -14,6 +14,8 @@ from autopilot.swarm import Swarm, SwarmConfig
 from tests.autopilot.mavlink.helpers import free_udp_port
 from tests.system.harness import UdpPeer
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _command(target: int):
     return M.MAVLink_command_long_message(target, 1, M.MAV_CMD_REQUEST_MESSAGE, 0,

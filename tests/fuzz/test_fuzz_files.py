@@ -25,6 +25,8 @@ from gcs.logs.readers import read_log
 from gcs.mission_item import MissionItem
 from tests.gcs.logs.fixtures import write_tlog, write_ulog
 
+pytestmark = pytest.mark.timeout(120)
+
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow,
                                            HealthCheck.function_scoped_fixture])

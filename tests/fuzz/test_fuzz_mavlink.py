@@ -32,6 +32,8 @@ from tests.autopilot.mavlink.fake_flight import FakeFlight
 from tests.autopilot.mavlink.helpers import FakeClock, MemoryLink, make_store
 from tests.fuzz.corpus import M, mutate, packets, to_gcs, to_vehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 FAST = settings(max_examples=150, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 KEY = bytes(range(7, 39))

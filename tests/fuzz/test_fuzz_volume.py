@@ -8,6 +8,8 @@ import pytest
 
 from bench.fuzz_volume import fuzz_gcs, fuzz_vehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 RANDOM_BYTES, MUTATED = 1_000_000, 100_000
 
 

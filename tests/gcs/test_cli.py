@@ -11,6 +11,8 @@ from gcs.files.wpl import read_wpl
 from gcs.mission_item import MissionItem
 from tests.gcs.fake_vehicle import FakeVehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.fixture
 def peer(gcs_port):

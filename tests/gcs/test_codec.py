@@ -1,8 +1,11 @@
 import random
 
+import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.link.codec import Encoder, Framer
+
+pytestmark = pytest.mark.timeout(120)
 
 
 def _heartbeat():

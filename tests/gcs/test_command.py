@@ -7,6 +7,8 @@ from gcs.services.command import (CommandDenied, CommandResult, CommandSend, Com
                                   CommandUnsupported)
 from tests.gcs.helpers import RttEstimator, Wire, from_vehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 ARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
 
 

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.mark.slow
 @pytest.mark.timeout(240)

@@ -7,6 +7,8 @@ import pytest
 from gcs.errors import FileFormatError, GcsError
 from gcs.ident.model_file import read_model
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.mark.timeout(10)
 def test_control_characters_in_quoted_data_are_escaped():

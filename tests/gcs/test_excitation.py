@@ -11,6 +11,8 @@ from autopilot.flight.excitation.setup import SignalType
 from gcs.excitation import (HELI_AXES, PLANE_AXES, SIGNAL_TYPES, ExcitationSpec, ExcitationSpecError,
                             input_levels, magnitude_unit, resolve_axis)
 
+pytestmark = pytest.mark.timeout(120)
+
 GOOD = dict(axis="pitch", level="rate", signal="chirp", magnitude=10.0, f_start_hz=0.5, f_stop_hz=5.0,
             record_s=30.0)
 

@@ -14,6 +14,8 @@ from gcs.files.plan import Plan, parse_plan, read_plan, write_plan
 from gcs.files.wpl import parse_wpl, read_wpl, write_wpl
 from gcs.mission_item import MissionItem, renumber
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def mission(n, seed=0):
     rng = random.Random(seed)

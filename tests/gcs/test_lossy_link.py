@@ -9,6 +9,8 @@ from gcs.mission_item import MissionItem, renumber
 from gcs.relay import LossyRelay
 from tests.gcs.fake_vehicle import FakeVehicle, make_params
 
+pytestmark = pytest.mark.timeout(120)
+
 N_PARAMS = 600
 
 

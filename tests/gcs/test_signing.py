@@ -9,6 +9,8 @@ from gcs.link.codec import Encoder, Framer, mavlink
 from gcs.link.signing import (Signing, SigningKeyError, generate_key, read_key_file,
                               signing_timestamp, write_key_file)
 
+pytestmark = pytest.mark.timeout(120)
+
 UNIX = 1.7e9
 KEY = bytes(range(1, 33))
 

@@ -4,6 +4,8 @@ import pytest
 
 from gcs.link.stats import SenderStatistics, SequenceTracker
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def test_wraparound_is_not_loss():
     t = SequenceTracker()

@@ -8,6 +8,8 @@ import pytest
 from gcs.api import connect
 from tests.gcs.conftest import free_udp_port
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _tcp_port():
     import socket

@@ -3,6 +3,8 @@ import pytest
 from gcs.errors import ConnectionStringError
 from gcs.link.url import parse_connection_string
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.mark.parametrize("url, kind, host, port", [
     ("udpin:0.0.0.0:14550", "udpin", "0.0.0.0", 14550),

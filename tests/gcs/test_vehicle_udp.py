@@ -11,6 +11,8 @@ from gcs.services.mission import MissionRejected, MissionResult
 from gcs.services.param import ParamNotFound, ParamSetRejected
 from tests.gcs.fake_vehicle import FakeVehicle, make_params
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def items(n):
     return renumber([MissionItem(x=47.3977419 + i * 1e-4, y=8.5455938, z=10.0 + i) for i in range(n)])

@@ -5,6 +5,8 @@ import pathlib
 
 import pytest
 
+pytestmark = pytest.mark.timeout(120)
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 

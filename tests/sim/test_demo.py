@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.mark.timeout(120)
 def test_demo_prints_hover_and_cruise_summaries():

@@ -31,6 +31,8 @@ from gcs.files.tlog import iter_tlog_packets
 from gcs.formation.geometry import offset_position
 from .harness import HOME, REPO, AutopilotProcess, M, free_udp_port, ned_offset, stop_all, wait_until
 
+pytestmark = pytest.mark.timeout(120)
+
 SPEEDUP = 5.0  # the leader reaches the followers through the ground station, whose latency
 # (tens of ms on two busy cores) costs speed-up x latency x 3 m/s of offset: 10x measured up to
 # 1.6 m under load, 5x up to 0.8 m

@@ -25,6 +25,8 @@ from sim.geodesy import DEFAULT_HOME as HOME_POINT, lla_to_ned, ned_to_lla
 from sim.terrain import Terrain
 from tests.system.harness import HOME
 
+pytestmark = pytest.mark.timeout(120)
+
 SEED = 9                      # a 240 m hill on the way, flat at the start
 POINTS = [(300.0, 0.0), (1700.0, 300.0), (1200.0, 1700.0)]
 SPEC = RouteSpec(clearance_m=60.0, margin_m=10.0)

@@ -15,6 +15,8 @@ import pytest
 from autopilot.flight.avoidance import closest_approach, closing_limit
 from autopilot.swarm import Swarm, SwarmConfig
 
+pytestmark = pytest.mark.timeout(120)
+
 MIN_SEPARATION = 5.0
 
 

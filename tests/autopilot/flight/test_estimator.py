@@ -14,6 +14,8 @@ from autopilot.runner import Runner, RunnerConfig
 
 from tests.autopilot.flight.helpers import static_frame
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def errors(runner, seconds, every=10):
     """Attitude (deg), position and velocity errors; positions compared in the sim's frame."""

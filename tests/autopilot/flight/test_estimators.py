@@ -26,6 +26,8 @@ from autopilot.runner import Runner, RunnerConfig
 
 from tests.autopilot.flight.helpers import static_frame
 
+pytestmark = pytest.mark.timeout(120)
+
 FILTERS = {"ekf": ErrorStateEkf, "hinf": HInfinityFilter}
 
 

@@ -10,6 +10,8 @@ from autopilot.mavlink.heartbeat import build_heartbeat
 from autopilot.mavlink.wire import mavlink
 from autopilot.runner import Runner, RunnerConfig
 
+pytestmark = pytest.mark.timeout(120)
+
 HELI_RTL, HELI_LAND, HELI_GUIDED, HELI_LOITER = 6, 9, 4, 5
 PLANE_RTL, PLANE_LOITER, PLANE_FBWA = 11, 12, 5
 

@@ -18,6 +18,8 @@ from autopilot.interface import Outcome
 from autopilot.runner import Runner, RunnerConfig
 from autopilot.traffic import FollowTarget
 
+pytestmark = pytest.mark.timeout(120)
+
 LEADER = 7
 
 

@@ -19,6 +19,8 @@ from autopilot.traffic import SOURCE_FOLLOW_TARGET, TrafficFeed, TrafficTable
 
 from tests.autopilot.mavlink.helpers import FakeClock, MemoryLink, free_udp_port, from_gcs, packet, make_store
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 
 

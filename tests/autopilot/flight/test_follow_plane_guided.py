@@ -18,6 +18,8 @@ from autopilot.runner import Runner, RunnerConfig
 
 from tests.autopilot.mavlink.helpers import MemoryLink, packet
 
+pytestmark = pytest.mark.timeout(120)
+
 ALT = 100.0
 POSITION_ONLY = 0b110111111000  # ignore velocity, acceleration, yaw and yaw rate
 

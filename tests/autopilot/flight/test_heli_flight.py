@@ -13,6 +13,8 @@ from autopilot.runner import Runner, RunnerConfig
 
 from tests.autopilot.flight.helpers import home_item, horizontal, waypoint
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def ready_runner(**kwargs) -> Runner:
     config = dict(frame="heli", links=(), lockstep=True, seed=3)

@@ -1,8 +1,12 @@
 """Mission sequencing: order, DO_JUMP repeats, DO_CHANGE_SPEED, reached items, completion."""
 
+import pytest
+
 from autopilot.flight.mission import MissionExecutor, validate_mission
 from autopilot.flight.mission import commands as cmd
 from autopilot.interface import MissionItem
+
+pytestmark = pytest.mark.timeout(120)
 
 
 class Recorder:

@@ -10,6 +10,8 @@ from autopilot.params import ParamStore
 
 from tests.autopilot.flight.helpers import frames
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def make(vehicle="heli"):
     store = ParamStore(flight_param_groups(vehicle))

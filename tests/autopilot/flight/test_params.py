@@ -5,6 +5,8 @@ import pytest
 from autopilot.flight import FlightController, flight_param_groups
 from autopilot.params import ParamError, ParamStore
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.mark.parametrize("vehicle", ["heli", "plane"])
 def test_registry_builds_with_names_within_16_characters(vehicle):

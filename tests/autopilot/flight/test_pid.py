@@ -2,8 +2,12 @@
 
 import math
 
+import pytest
+
 from autopilot.flight.control.pid import Pid, PidGains, pid_specs
 from autopilot.params import ParamStore
+
+pytestmark = pytest.mark.timeout(120)
 
 
 def gains(**kw):

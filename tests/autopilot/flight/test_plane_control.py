@@ -30,6 +30,8 @@ from sim.fixedwing import AIRFRAME, FixedWingParams, trim_level
 from sim.fixedwing.model import DELTA_E, DELTA_T
 from sim.vehicle import Vehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 PHYSICS_DT = 0.0025
 CONTROL_DT = 0.01
 SUBSTEPS = round(CONTROL_DT / PHYSICS_DT)

@@ -9,6 +9,8 @@ from autopilot.runner import Runner, RunnerConfig
 
 from tests.autopilot.flight.helpers import home_item, horizontal, waypoint
 
+pytestmark = pytest.mark.timeout(120)
+
 CORNERS = [(600.0, 0.0), (600.0, 400.0), (0.0, 400.0), (0.0, 0.0)]
 ALTITUDE = 100.0
 

@@ -25,6 +25,8 @@ from sim.rotations import quat_to_dcm, quat_to_euler
 
 from tests.autopilot.flight.helpers import home_item, horizontal, waypoint
 
+pytestmark = pytest.mark.timeout(120)
+
 TAKEOFF_ALT = 30.0
 # Runway north from home; a rectangle that brings the plane back onto a 600 m final.
 LEGS = [(500.0, 0.0), (500.0, -300.0), (-600.0, -300.0), (-600.0, 0.0)]

@@ -14,6 +14,8 @@ from autopilot.runner import Runner, RunnerConfig
 from sim.errors import SimConfigError
 from tests.autopilot.flight.helpers import HOME, home_item
 
+pytestmark = pytest.mark.timeout(120)
+
 TERRAIN_FRAME = 10
 
 

@@ -10,6 +10,8 @@ from autopilot.mavlink.wire import mavlink
 from .fake_flight import FakeFlight
 from .helpers import FakeClock, MemoryLink, make_store, packet
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 
 

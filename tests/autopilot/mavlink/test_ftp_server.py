@@ -2,10 +2,14 @@
 
 import struct
 
+import pytest
+
 from autopilot.mavlink.ftp_server import FtpError, FtpNakServer, FtpOpcode
 from autopilot.mavlink.wire import mavlink
 
 from .helpers import Outbox, from_gcs
+
+pytestmark = pytest.mark.timeout(120)
 
 HEADER = struct.Struct("<HBBBBBBI")
 

@@ -11,6 +11,8 @@ from autopilot.mavlink.wire import mavlink
 
 from .helpers import MemoryLink, free_udp_port, packet, wait_for
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 HB = M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3)
 

@@ -10,6 +10,8 @@ from autopilot.mavlink.wire import mavlink
 from .fake_flight import FakeFlight
 from .helpers import FakeClock, Outbox, from_gcs
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 HOME = dict(home_set=True, home_lat_deg=47.4, home_lon_deg=8.5, home_alt_amsl=400.0)
 

@@ -10,6 +10,8 @@ from autopilot.params import ParamSpec, ParamStore, ParamType, param_group
 
 from .helpers import FakeClock, Outbox, from_gcs, make_store
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 
 

@@ -13,6 +13,8 @@ from autopilot.mavlink.wire import mavlink
 from .fake_flight import FakeFlight
 from .helpers import GCS_COMPID, GCS_SYSID, FakeClock, MemoryLink, make_store
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 UNIX = 1.7e9
 KEY = bytes(range(1, 33))

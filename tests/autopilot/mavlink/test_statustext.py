@@ -1,9 +1,13 @@
 """STATUSTEXT chunking and the bounded queue."""
 
+import pytest
+
 from autopilot.mavlink.statustext import StatusTextQueue, build_statustext
 from autopilot.mavlink.wire import Severity
 
 from .helpers import Outbox, from_gcs
+
+pytestmark = pytest.mark.timeout(120)
 
 
 def test_short_text_is_one_message_without_id():

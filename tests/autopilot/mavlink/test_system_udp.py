@@ -20,6 +20,8 @@ from autopilot.mavlink.wire import mavlink
 from .fake_flight import FakeFlight
 from .helpers import free_udp_port, make_store, packet
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 SYSID = 1
 HOME = dict(home_set=True, home_lat_deg=47.4, home_lon_deg=8.5, home_alt_amsl=400.0)

@@ -11,6 +11,8 @@ from autopilot.mavlink.wire import mavlink
 
 from .helpers import FakeClock, Outbox, from_gcs
 
+pytestmark = pytest.mark.timeout(120)
+
 M = mavlink
 
 

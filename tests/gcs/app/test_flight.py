@@ -24,6 +24,8 @@ from gcs.link.codec import mavlink
 from gcs.mission_item import MissionItem
 from tests.gcs.app.conftest import APP_SIZE, click, wait_for
 
+pytestmark = pytest.mark.timeout(120)
+
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
 
 

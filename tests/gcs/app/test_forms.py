@@ -21,6 +21,8 @@ from gcs.mission_item import MissionItem
 from gcs.services.param import is_integer_type
 from tests.gcs.app.conftest import APP_SIZE, click, wait_for
 
+pytestmark = pytest.mark.timeout(120)
+
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
 
 

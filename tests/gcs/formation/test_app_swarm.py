@@ -24,6 +24,8 @@ from tests.gcs.app.conftest import APP_SIZE, REPO, click, wait_for
 from tests.gcs.conftest import free_udp_port
 from tests.gcs.fake_vehicle import FakeVehicle
 
+pytestmark = pytest.mark.timeout(120)
+
 SWARM = 100
 
 

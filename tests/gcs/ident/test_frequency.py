@@ -9,6 +9,8 @@ from gcs.ident.errors import LowCoherenceError, NoExcitationError, RecordTooShor
 from gcs.ident.frequency import SpectralOptions, frequency_responses, random_error
 from gcs.ident.tffit import fit_transfer_function, tf_response
 
+pytestmark = pytest.mark.timeout(120)
+
 DT = 0.01
 
 

@@ -9,6 +9,8 @@ from gcs.ident.polynomial import theil_u
 from tests.gcs.ident.conftest import BAND
 from tests.gcs.ident.heli_data import TRUTH
 
+pytestmark = pytest.mark.timeout(120)
+
 ACTUATOR = (TRUTH.servo_wn, TRUTH.servo_zeta)  # a servo bench test gives these
 KEY = ("Lbs", "Mas", "tau", "Alon", "Blat")
 FIXED = {"Las": 0.0, "Mbs": 0.0, "Xu": 0.0, "Yv": 0.0}

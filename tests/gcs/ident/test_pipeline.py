@@ -17,6 +17,8 @@ from gcs.logs.table import LogEvent, LogTable, Series
 from tests.gcs.ident.conftest import BAND
 from tests.gcs.ident.heli_data import TRUTH
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _csv(path, rec, step=4, nan_at=None, jump_at=None):
     t = rec.time[::step].copy()

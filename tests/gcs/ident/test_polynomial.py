@@ -7,6 +7,8 @@ import scipy.signal
 from gcs.ident.errors import NoExcitationError, RecordTooShortError
 from gcs.ident.polynomial import arx, bj, fit_percent, oe, reflect_stable, select_order, theil_u
 
+pytestmark = pytest.mark.timeout(120)
+
 B, C, D, F = [0.5, 0.3], [1.0, 0.5], [1.0, -0.8], [1.0, -1.2, 0.5]
 
 

@@ -6,6 +6,8 @@ import pytest
 
 from gcs.ident.uncertainty import combine_measurements, family_responses, relative_errors, uncertainty_from_family
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _family():
     rng = np.random.default_rng(7)

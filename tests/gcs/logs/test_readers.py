@@ -10,6 +10,8 @@ from gcs.ident.errors import BadSamplesError, MissingFieldError
 from gcs.logs import read_log
 from tests.gcs.logs.fixtures import DataFlashWriter, write_tlog, write_ulog
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _bin_with_sidd(path, n=300):
     w = DataFlashWriter()

@@ -16,6 +16,8 @@ from gcs.route.mission import mission_items, route_plan
 from sim.geodesy import DEFAULT_HOME, lla_to_ned, ned_to_lla
 from sim.terrain import Terrain
 
+pytestmark = pytest.mark.timeout(120)
+
 HOME = (math.degrees(DEFAULT_HOME.lat), math.degrees(DEFAULT_HOME.lon), DEFAULT_HOME.alt)
 SEED = 9
 

@@ -12,6 +12,8 @@ from gcs.route.performance import check_rates, climb_limits
 from sim.fixedwing import trim_level
 from sim.terrain import Terrain, TerrainConfig
 
+pytestmark = pytest.mark.timeout(120)
+
 SEEDS = (0, 1, 2, 3, 5, 8)
 POINTS = [(-1500.0, -1500.0), (1500.0, 1200.0)]
 

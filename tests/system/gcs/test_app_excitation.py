@@ -23,6 +23,8 @@ from tests.autopilot.flight import sysid_reference as ref
 from tests.gcs.app.conftest import APP_SIZE, wait_for
 from tests.system.gcs.support import free_udp_port
 
+pytestmark = pytest.mark.timeout(120)
+
 RECORD_S = 8.0
 
 

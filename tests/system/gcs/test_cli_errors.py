@@ -16,6 +16,8 @@ from gcs.files.plan import Plan, format_plan
 from gcs.files.wpl import format_wpl
 from tests.system.gcs.support import free_udp_port, heli_mission, home_of, run_gcs
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def check(result, code, *needles):
     """Exit code `code` and a single stderr line containing every needle."""

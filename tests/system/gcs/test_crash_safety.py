@@ -32,6 +32,8 @@ from gcs.files.tlog import iter_tlog_packets, read_tlog
 from gcs.logs.readers import read_log
 from tests.system.gcs.support import REPO, mavlink
 
+pytestmark = pytest.mark.timeout(120)
+
 RUNS = 50
 PARALLEL = 5
 PARAM = "ATC_RAT_RLL_P"

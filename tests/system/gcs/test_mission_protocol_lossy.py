@@ -13,6 +13,8 @@ import pytest
 from tests.system.gcs.mission_sim import HOME, RELAY, SIM_LIMIT, Simulation, held
 from tests.system.gcs.support import make_mission, wire_values
 
+pytestmark = pytest.mark.timeout(120)
+
 # the acceptance figures, then harsher paths
 CASES = ([("relay", RELAY, seed) for seed in range(20)]
          + [("40 % loss", {**RELAY, "loss": 0.4}, seed) for seed in range(3)]

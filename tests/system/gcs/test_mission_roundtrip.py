@@ -15,6 +15,8 @@ from gcs.files.plan import Plan, read_plan, write_plan
 from gcs.files.wpl import read_wpl, write_wpl
 from tests.system.gcs.support import make_mission, message_values, mission_differences, wire_values
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def write_mission(path, items, mav_type):
     if path.suffix == ".plan":

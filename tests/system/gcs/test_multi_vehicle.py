@@ -12,6 +12,8 @@ import pytest
 
 from tests.system.gcs.support import f32, make_mission, mission_differences, wait_until
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def custom_mode_now(ap):
     """custom_mode of a heartbeat sent after this call."""

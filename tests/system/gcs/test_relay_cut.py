@@ -11,6 +11,8 @@ from gcs.relay import LossyRelay
 from tests.system.gcs.relay_transfers import CUT, check as _check, setup as _setup
 from tests.system.gcs.support import make_mission
 
+pytestmark = pytest.mark.timeout(120)
+
 
 def _with_cut(relay, run, fraction, cuts):
     """Run `run(progress)` on a thread, cutting the link once `fraction` is done."""

@@ -23,6 +23,8 @@ from gcs.relay import LossyRelay
 from tests.system.gcs.relay_transfers import check as _check, setup as _setup
 from tests.system.gcs.support import make_mission
 
+pytestmark = pytest.mark.timeout(120)
+
 
 @pytest.mark.slow
 @pytest.mark.timeout(400)  # the upload takes about 95 s, 1 in 1000 simulated runs 240 s

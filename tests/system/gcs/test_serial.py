@@ -22,6 +22,8 @@ from gcs.files.tlog import read_tlog
 from tests.system.gcs.support import (f32, make_mission, message_values, mission_differences,
                                       wire_values)
 
+pytestmark = pytest.mark.timeout(120)
+
 BAUD = 57600
 
 

@@ -14,6 +14,8 @@ import pytest
 from gcs.link.signing import generate_key, read_key_file, signing_timestamp
 from tests.system.gcs.support import MONITOR_COMPID, MONITOR_SYSID, mavlink, run_gcs
 
+pytestmark = pytest.mark.timeout(120)
+
 TRIES = 10
 
 

@@ -25,6 +25,8 @@ from gcs.mission_item import MissionItem, renumber
 from tests.system.gcs.support import wait_until
 from tests.system.harness import free_udp_port_block
 
+pytestmark = pytest.mark.timeout(120)
+
 COUNT = 100
 WINDOW = 5.0
 
