@@ -27,7 +27,7 @@ from gcs.errors import (ConnectionStringError, FileFormatError, GcsError, LinkEr
                         LinkLostError, OperationTimeout, RouteError, UnknownModeError,
                         VehicleNotFoundError)
 from gcs.files import read_mission_file
-from gcs.files.param_file import read_param_file, write_param_file
+from gcs.files.param_file import STYLES, read_param_file, style_for_path, write_param_file
 from gcs.files.plan import Plan, write_plan
 from gcs.files.wpl import write_wpl
 from gcs.link.codec import mavlink
@@ -152,6 +152,8 @@ def build_parser(argv=None, *, only=None):
     link_options(load)
     save = psub.add_parser("save", help="download all parameters to a file")
     save.add_argument("file")
+    save.add_argument("--format", choices=STYLES, default=None,
+                      help="file style (default: qgc for .params, else mavproxy)")
     link_options(save)
     diff = psub.add_parser("diff", help="compare a file with the vehicle, or two files")
     diff.add_argument("file")
@@ -385,7 +387,10 @@ async def _params_load(args, vehicle):
 
 async def _params_save(args, vehicle):
     params = await vehicle.params.download(progress=_progress("download"))
-    write_param_file(args.file, {name: p.value for name, p in params.items()})
+    style = args.format or style_for_path(args.file)
+    write_param_file(args.file, {name: p.value for name, p in params.items()}, style,
+                     types={name: p.type for name, p in params.items()},
+                     system_id=vehicle.system_id)
     _done(f"saved {len(params)} parameters to {args.file}")
     return ExitCode.OK
 

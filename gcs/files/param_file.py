@@ -2,7 +2,10 @@
 
 Read: one ``NAME VALUE`` per line, separated by a comma, tabs or spaces; ``#`` starts
 a comment; QGC's tab-separated ``SYSID COMPID NAME VALUE TYPE`` lines are accepted too.
-Write: MAVProxy style (``NAME VALUE``, name padded) or Mission Planner (``NAME,VALUE``).
+Write: MAVProxy style (``NAME VALUE``, name padded), Mission Planner (``NAME,VALUE``) or
+QGC (``SYSID<tab>COMPID<tab>NAME<tab>VALUE<tab>TYPE`` under QGC's comment header: QGC's
+loader reads only that form). Values are the shortest text that reads back to the same
+float32, the value the vehicle holds.
 """
 
 import math
@@ -12,7 +15,12 @@ from pathlib import Path
 
 from gcs.errors import FileFormatError
 
-__all__ = ["read_param_file", "write_param_file", "parse_param_text", "format_param_text"]
+__all__ = ["read_param_file", "write_param_file", "parse_param_text", "format_param_text",
+           "format_value", "style_for_path", "STYLES"]
+
+STYLES = ("mavproxy", "missionplanner", "qgc")
+# MAV_PARAM_TYPE for QGC's TYPE column: integral values as INT32, the rest REAL32
+_QGC_INT32, _QGC_REAL32 = 6, 9
 
 _NAME = re.compile(r"^[A-Za-z0-9_]{1,16}$")
 
@@ -53,24 +61,48 @@ def parse_param_text(text, path="<text>"):
     return values
 
 
-def format_param_text(values, style="mavproxy"):
-    """File text for a name → value mapping, sorted by name.
+def style_for_path(path):
+    """The style a file name asks for: QGC for ``.params``, MAVProxy otherwise."""
+    return "qgc" if str(path).lower().endswith(".params") else "mavproxy"
+
+
+def format_param_text(values, style="mavproxy", *, sort=True, types=None, system_id=1,
+                      component_id=1):
+    """File text for a name → value mapping (sorted by name unless ``sort`` is False).
 
     Parameters
     ----------
     values : mapping of str to int or float
-    style : {"mavproxy", "missionplanner"}
+    style : {"mavproxy", "missionplanner", "qgc"}
+    types : mapping of str to int, optional
+        MAV_PARAM_TYPE per name for QGC's TYPE column, which QGC checks against the
+        vehicle's own (default: INT32 for integral values, REAL32 for the rest).
+    system_id, component_id : int
+        The vehicle columns of the QGC style.
     """
+    if style not in STYLES:
+        raise ValueError(f"unknown parameter file style {style!r} (one of {', '.join(STYLES)})")
     lines = []
-    for name in sorted(values):
-        text = _format_value(values[name])
-        lines.append(f"{name},{text}" if style == "missionplanner" else f"{name:<16} {text}")
+    if style == "qgc":
+        lines += [f"# Onboard parameters for Vehicle {system_id}", "#",
+                  "# Vehicle-Id Component-Id Name Value Type"]
+    for name in (sorted(values) if sort else values):
+        value = values[name]
+        text = format_value(value)
+        if style == "qgc":
+            integral = isinstance(value, int) and not isinstance(value, bool)
+            kind = (types or {}).get(name, _QGC_INT32 if integral else _QGC_REAL32)
+            lines.append(f"{system_id}\t{component_id}\t{name}\t{text}\t{kind}")
+        elif style == "missionplanner":
+            lines.append(f"{name},{text}")
+        else:
+            lines.append(f"{name:<16} {text}")
     return "\n".join(lines) + "\n"
 
 
-def write_param_file(path, values, style="mavproxy"):
-    """Write a parameter file (see `format_param_text`)."""
-    Path(path).write_text(format_param_text(values, style), encoding="utf-8")
+def write_param_file(path, values, style="mavproxy", **options):
+    """Write a parameter file (see `format_param_text` for the styles and options)."""
+    Path(path).write_text(format_param_text(values, style, **options), encoding="utf-8")
 
 
 def _parse_value(path, line, text):
@@ -85,7 +117,8 @@ def _parse_value(path, line, text):
     return value
 
 
-def _format_value(value):
+def format_value(value):
+    """The text of one value: integers as such, floats as the shortest float32 text."""
     if isinstance(value, int) and not isinstance(value, bool):
         return str(value)
     value = float(value)

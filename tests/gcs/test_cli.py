@@ -91,6 +91,10 @@ def test_params_get_set_save_load_diff(capsys, gcs_port, peer, tmp_path):
     saved = tmp_path / "all.param"
     assert run(capsys, "params", "save", saved, *link(gcs_port))[0] == 0
     values = read_param_file(saved)
+    qgc = tmp_path / "all.params"  # QGC's style, chosen by the extension
+    assert run(capsys, "params", "save", qgc, *link(gcs_port))[0] == 0
+    assert qgc.read_text().startswith("# Onboard parameters for Vehicle 1")
+    assert read_param_file(qgc) == values
     assert len(values) == 20 and values[name] == 77
     assert run(capsys, "params", "diff", saved, *link(gcs_port))[0] == 0
     values[name] = 5

@@ -9,7 +9,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.errors import FileFormatError
 from gcs.files import read_mission_file
-from gcs.files.param_file import parse_param_text, read_param_file, write_param_file
+from gcs.files.param_file import (format_param_text, parse_param_text, read_param_file,
+                                  style_for_path, write_param_file)
 from gcs.files.plan import Plan, parse_plan, read_plan, write_plan
 from gcs.files.wpl import parse_wpl, read_wpl, write_wpl
 from gcs.mission_item import MissionItem, renumber
@@ -120,10 +121,26 @@ def test_param_file_errors(text, line, field):
 
 def test_param_file_round_trip(tmp_path):
     values = {"A_FLOAT": 0.1, "B_INT": -3, "C_BIG": 123456, "D_SMALL": 1.2345e-5}
-    for style in ("mavproxy", "missionplanner"):
+    for style in ("mavproxy", "missionplanner", "qgc"):
         path = tmp_path / f"{style}.param"
         write_param_file(path, values, style)
         back = read_param_file(path)
         assert back["B_INT"] == -3 and back["C_BIG"] == 123456
         assert back["A_FLOAT"] == pytest.approx(0.1, rel=1e-7)
         assert back["D_SMALL"] == pytest.approx(1.2345e-5, rel=1e-7)
+
+
+def test_qgc_style_is_qgcs_five_tab_separated_columns_with_the_vehicles_types(tmp_path):
+    path = tmp_path / "vehicle.params"
+    write_param_file(path, {"SSC_ORDER": 3, "SSC_A00": 0.95, "ARMING_CHECK": 1}, "qgc",
+                     sort=False, types={"SSC_ORDER": 2}, system_id=7)
+    lines = path.read_text().splitlines()
+    assert lines[0] == "# Onboard parameters for Vehicle 7"
+    rows = [line.split("\t") for line in lines if not line.startswith("#")]
+    # QGC's loader wants exactly these columns and checks TYPE against the vehicle's
+    assert rows == [["7", "1", "SSC_ORDER", "3", "2"], ["7", "1", "SSC_A00", "0.95", "9"],
+                    ["7", "1", "ARMING_CHECK", "1", "6"]]
+    assert read_param_file(path) == {"SSC_ORDER": 3, "SSC_A00": 0.95, "ARMING_CHECK": 1}
+    assert style_for_path(path) == "qgc" and style_for_path("x.param") == "mavproxy"
+    with pytest.raises(ValueError, match="unknown parameter file style"):
+        format_param_text({}, "matlab")
