@@ -1,8 +1,11 @@
 """The seed paper's benchmark: default loop vs mixed H2/H∞ vs preview, on identical runs.
 
-The mixed H2/H∞ controller flies twice: "robust (mixed H2/Hinf)", 1-DOF on the height
-error, and "robust 2-DOF (+ climb-rate FF)", the same feedback plus the design's
-climb-rate feed-forward (``SSC_FF``); every claim is reported for each.
+The mixed H2/H∞ controller flies three ways: "robust (mixed H2/Hinf)", 1-DOF on the
+height error; "robust 2-DOF (+ climb-rate FF)", the same feedback plus the design's
+climb-rate feed-forward (``SSC_FF``); and "robust cascade (climb-rate loop + H2/Hinf)",
+an inner loop on the measured climb rate (``SSC_KV``, its gain by
+``gcs.synth.cascade.rate_loop_gain``'s rule) with the mixed design and feed-forward
+redone on the inner-loop-closed plant. Every claim is reported for each.
 
 Every controller flies the scenario (default: the staircase, 300 s at 100 Hz control,
 400 Hz physics, the full nonlinear Aerosonde) twice — calm with a perfect altitude

@@ -13,8 +13,9 @@ Steps:
 2. download the vehicle's parameters and show the differences, including staged
    entries beyond the file's order that the vehicle still holds from an earlier,
    larger controller: those are written as 0 (the vehicle refuses stale entries), and
-   so is a feed-forward ``<P>_FF`` the vehicle holds when the file has none (a 1-DOF
-   set after a 2-DOF one: the vehicle's checksum would include it);
+   so is a feed-forward ``<P>_FF`` or rate-loop gain ``<P>_KV`` the vehicle holds when
+   the file has none (a 1-DOF set after a 2-DOF or cascade one: the vehicle's checksum
+   would include it);
 3. ask for confirmation (``--yes`` skips it; without a terminal ``--yes`` is required);
 4. set ``<P>_COMMIT`` to 0, then every staged value with per-parameter echo
    verification (`gcs.services.param`), then ``<P>_COMMIT`` to the file's CRC;
@@ -60,7 +61,8 @@ def controller_crc(values, prefix):
     """The checksum of a staged set (``gcs.synth.export.param_crc``'s definition).
 
     ``values`` maps names (with ``prefix``, e.g. ``"SSC_"``) to values; missing matrix
-    entries and a missing ``FF`` count as 0 (FF enters the checksum only when not 0).
+    entries and a missing ``FF`` or ``KV`` count as 0 (FF enters the checksum when FF or
+    KV is not 0, KV when it is not 0).
     """
     n = int(values[prefix + "ORDER"])
     seq = [n, values[prefix + "DT"]]
@@ -68,9 +70,11 @@ def controller_crc(values, prefix):
     seq += [values.get(f"{prefix}B{i}", 0.0) for i in range(n)]
     seq += [values.get(f"{prefix}C{i}", 0.0) for i in range(n)]
     seq += [values.get(prefix + "D", 0.0), values[prefix + "UMIN"], values[prefix + "UMAX"]]
-    ff = values.get(prefix + "FF", 0.0)
-    if _f32(ff) != 0.0:
+    ff, kv = values.get(prefix + "FF", 0.0), values.get(prefix + "KV", 0.0)
+    if _f32(ff) != 0.0 or _f32(kv) != 0.0:
         seq.append(ff)
+    if _f32(kv) != 0.0:
+        seq.append(kv)
     crc = zlib.crc32(b"".join(struct.pack("<f", float(v)) for v in seq)) & 0xFFFFFFFF
     return crc - (1 << 32) if crc >= (1 << 31) else crc
 
@@ -104,6 +108,11 @@ class ControllerFile:
     def ff_name(self):
         """The feed-forward gain's name (optional in a file: absent means 0)."""
         return self.prefix + "FF"
+
+    @property
+    def kv_name(self):
+        """The rate-loop gain's name (optional in a file: absent means 0)."""
+        return self.prefix + "KV"
 
     def matrix_names(self, order=MAX_ORDER):
         p = self.prefix
@@ -253,7 +262,7 @@ async def plan_upload(vehicle, cf, progress=None):
                        f"{cf.prefix[:-1]} controller slot")
     wanted = {n: v for n, v in cf.values.items() if n != cf.commit_name}
     # stale entries of an earlier, larger controller: the vehicle refuses a set that holds them
-    for name in cf.matrix_names() + [cf.ff_name]:
+    for name in cf.matrix_names() + [cf.ff_name, cf.kv_name]:
         if name not in wanted and name in current and current[name].value != 0:
             wanted[name] = 0.0
     have = {n: current[n].value for n in wanted}

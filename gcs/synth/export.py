@@ -14,13 +14,15 @@ SSC_D              D[0, 0]
 SSC_UMIN/UMAX      output saturation (plant input units)
 SSC_FF             reference-rate feed-forward (2-DOF; only when given: plane
                    altitude slot, rad of pitch demand per m/s of reference climb rate)
+SSC_KV             inner climb-rate loop (cascade; only when given: plane altitude
+                   slot, rad of pitch demand per m/s of reference − estimated climb rate)
 SSC_CRC            checksum (INT32), below
 =================  ===========================================================
 
 Checksum: CRC-32 (zlib/IEEE 802.3 polynomial, as `zlib.crc32`) of the little-endian
 IEEE-754 float32 bytes of, in this order, ORDER, DT, A row-major, B, C, D, UMIN, UMAX
-and, only when it is not 0, FF (so a set without feed-forward keeps the checksum it
-always had) (each value first rounded to float32, which is what the vehicle stores), taken as an
+and FF when FF or KV is not 0, then KV when it is not 0 (so a set without feed-forward
+or rate loop keeps the checksum it always had) (each value first rounded to float32, which is what the vehicle stores), taken as an
 unsigned 32-bit integer and written as the signed two's-complement INT32 (the vehicle
 reinterprets the parameter as MAV_PARAM_TYPE_INT32). The autopilot recomputes it from
 the values it holds and refuses the set on a mismatch. Names are ≤ 16 characters.
@@ -47,20 +49,22 @@ def _f32(x):
     return struct.unpack("<f", struct.pack("<f", float(x)))[0]
 
 
-def param_crc(order, dt, A, B, C, D, umin, umax, ff=0.0):
+def param_crc(order, dt, A, B, C, D, umin, umax, ff=0.0, kv=0.0):
     """SSC_CRC as defined in the module docstring (signed INT32)."""
     values = [order, dt] + list(np.ravel(A)) + list(np.ravel(B)) + list(np.ravel(C)) + \
-        list(np.ravel(D)) + [umin, umax] + ([ff] if _f32(ff) != 0.0 else [])
+        list(np.ravel(D)) + [umin, umax] + ([ff] if _f32(ff) != 0.0 or _f32(kv) != 0.0 else []) + \
+        ([kv] if _f32(kv) != 0.0 else [])
     data = b"".join(struct.pack("<f", float(v)) for v in values)
     crc = zlib.crc32(data) & 0xFFFFFFFF
     return crc - (1 << 32) if crc >= (1 << 31) else crc
 
 
-def controller_params(Kd, umin, umax, prefix="SSC", ff=None):
+def controller_params(Kd, umin, umax, prefix="SSC", ff=None, kv=None):
     """Name → value dict for a discrete SISO state-space controller (values float32-rounded).
 
     ``ff``: the reference-rate feed-forward gain of a 2-DOF set (``<prefix>_FF``; None
-    writes no FF, for a slot without one).
+    writes no FF, for a slot without one); ``kv``: a cascade's inner rate-loop gain
+    (``<prefix>_KV``, ≥ 0; None writes none, and FF is then written as 0 when not given).
     """
     if not isinstance(Kd, (ct.StateSpace, ct.TransferFunction)):
         raise SynthesisError("the controller must be a python-control LTI object")
@@ -77,6 +81,10 @@ def controller_params(Kd, umin, umax, prefix="SSC", ff=None):
         raise SynthesisError(f"need finite UMIN < UMAX, got {umin}, {umax}")
     if ff is not None and not np.isfinite(ff):
         raise SynthesisError(f"feed-forward gain {ff!r} is not finite")
+    if kv is not None and not (np.isfinite(kv) and kv >= 0):
+        raise SynthesisError(f"rate-loop gain {kv!r} must be finite and >= 0")
+    if kv is not None and ff is None:
+        ff = 0.0
     if not re.fullmatch(r"[A-Z][A-Z0-9]{0,7}", prefix):
         raise SynthesisError(f"bad prefix {prefix!r} (upper-case letters/digits, <= 8 chars)")
     mats = [Kd.A, Kd.B, Kd.C, Kd.D]
@@ -97,7 +105,10 @@ def controller_params(Kd, umin, umax, prefix="SSC", ff=None):
     params[f"{prefix}_UMAX"] = _f32(umax)
     if ff is not None:
         params[f"{prefix}_FF"] = _f32(ff)
-    params[f"{prefix}_CRC"] = param_crc(n, dt, A, B, C, D, umin, umax, 0.0 if ff is None else ff)
+    if kv is not None:
+        params[f"{prefix}_KV"] = _f32(kv)
+    params[f"{prefix}_CRC"] = param_crc(n, dt, A, B, C, D, umin, umax, 0.0 if ff is None else ff,
+                                        0.0 if kv is None else kv)
     return params
 
 
@@ -128,10 +139,11 @@ def _refuse_unless_passed(report):
     report.raise_if_failed()
 
 
-def export_controller(path, Kd, report, umin, umax, prefix="SSC", ff=None):
+def export_controller(path, Kd, report, umin, umax, prefix="SSC", ff=None, kv=None):
     """Write a verified discrete controller as a ``.param`` file; returns the dict written.
 
-    ``ff``: the 2-DOF set's feed-forward gain (the gate's ``GateSpec.feedforward`` checks).
+    ``ff``: the 2-DOF set's feed-forward gain (the gate's ``GateSpec.feedforward`` checks);
+    ``kv``: the cascade's rate-loop gain (``GateSpec.rate_feedback``).
 
     Raises
     ------
@@ -139,7 +151,7 @@ def export_controller(path, Kd, report, umin, umax, prefix="SSC", ff=None):
         (`GateFailure`) if ``report`` failed; nothing is written.
     """
     _refuse_unless_passed(report)
-    params = controller_params(Kd, umin, umax, prefix, ff)
+    params = controller_params(Kd, umin, umax, prefix, ff, kv)
     text = format_params(params)
     Path(path).write_text(text, encoding="utf-8")
     return params

@@ -104,29 +104,34 @@ def _rate_model(G_R):
     return ct.ss(ct.tf(np.polymul(num, [1.0, 0.0]), den))
 
 
-def _responses(plant, controller, G_R, hbar, t):
+def _responses(plant, controller, G_R, hbar, t, input_filter=None):
     """Step responses (×hbar) of u and e for the feedback alone and per unit feed-forward gain."""
     lf = loop_functions(plant, controller)
     GR = ct.ss(G_R) if G_R is not None else ct.ss([], [], [], [[1.0]])
+    # the plant's own input when the law's output reaches it through a filter (a cascade's
+    # inner loop: u = S_in·w, gcs.synth.cascade); the error is unchanged
+    to_u = ct.ss(input_filter) if input_filter is not None else ct.ss([], [], [], [[1.0]])
 
     def step(sys):
         return np.asarray(ct.step_response(sys, t).outputs).ravel() * hbar
 
-    u_fb, e_fb = step(ct.series(GR, lf["KS"])), step(ct.series(GR, lf["S"]))
+    u_fb, e_fb = step(ct.series(GR, lf["KS"], to_u)), step(ct.series(GR, lf["S"]))
     if G_R is None:
         return u_fb, e_fb, None, None
     rate = _rate_model(G_R)
     # u = S (K r + F ṙ), e = S r − P S F ṙ: per unit F, S ṙ and −P S ṙ
-    return u_fb, e_fb, step(ct.series(rate, lf["S"])), -step(ct.series(rate, lf["PS"]))
+    return u_fb, e_fb, step(ct.series(rate, lf["S"], to_u)), -step(ct.series(rate, lf["PS"]))
 
 
-def reference_step(plant, controller, G_R, hbar, t, feedforward=0.0):
+def reference_step(plant, controller, G_R, hbar, t, feedforward=0.0, input_filter=None):
     """Control and error (arrays over ``t``) for a step of ``hbar`` through ``G_R``.
 
     The loop is ``u = K e + F ṙ`` (``F = feedforward``, ``ṙ`` the rate of the shaped
     reference); ``G_R`` None is an unshaped step, which allows no feed-forward.
+    ``input_filter``: the control returned is this filter of the law's output (a
+    cascade's ``S_in``: ``plant`` is then ``P_in`` and ``F`` includes ``KV``).
     """
-    u_fb, e_fb, u_ff, e_ff = _responses(ct.ss(plant), ct.ss(controller), G_R, hbar, t)
+    u_fb, e_fb, u_ff, e_ff = _responses(ct.ss(plant), ct.ss(controller), G_R, hbar, t, input_filter)
     if feedforward == 0.0:
         return u_fb, e_fb
     if u_ff is None:
@@ -135,8 +140,11 @@ def reference_step(plant, controller, G_R, hbar, t, feedforward=0.0):
     return u_fb + feedforward * u_ff, e_fb + feedforward * e_ff
 
 
-def effort_limited_share(plant, controller, gain, G_R, hbar, kappa, t):
-    """Largest ``α ∈ [0, 1]`` with ``max_t |u(t)| ≤ κ`` for the step, the feed-forward ``α·gain``.
+def effort_limited_share(plant, controller, gain, G_R, hbar, kappa, t, base=0.0, input_filter=None):
+    """Largest ``α ∈ [0, 1]`` with ``max_t |u(t)| ≤ κ`` for the step, the feed-forward ``base + α·gain``.
+
+    ``base``/``input_filter``: a feed-forward the law already has and the filter from the
+    law's output to the plant input (a cascade: ``KV`` and ``S_in``, ``plant`` = ``P_in``).
 
     ``u = u_fb + α·u_F`` is affine in α, so each sample bounds α from one side and the
     answer is the tightest bound (then ``1e-3`` inside it, off the boundary of the
@@ -144,10 +152,11 @@ def effort_limited_share(plant, controller, gain, G_R, hbar, kappa, t):
     """
     if not (np.isfinite(gain) and np.isfinite(kappa) and kappa > 0):
         raise SynthesisError(f"need a finite gain and kappa > 0, got {gain!r}, {kappa!r}")
-    u_fb, _e, u_ff, _ef = _responses(ct.ss(plant), ct.ss(controller), G_R, hbar, t)
+    u_fb, _e, u_ff, _ef = _responses(ct.ss(plant), ct.ss(controller), G_R, hbar, t, input_filter)
     if u_ff is None:
         raise SynthesisError("a rate feed-forward needs the reference dynamics G_R (an unshaped "
                              "step has no finite rate)")
+    u_fb = u_fb + base * u_ff
     if np.max(np.abs(u_fb)) > kappa:
         return 0.0
     b = gain * u_ff

@@ -9,7 +9,13 @@ no nearly cancelled lightly damped plant pole, |pole|·dt of the controller, and
 optional nonlinear-simulation hook supplied by the caller. With a reference-rate
 feed-forward (``GateSpec.feedforward``, the 2-DOF law ``u = K e + F ṙ``) the step
 checks are repeated for that law (``ff_peak_control``, ``ff_peak_error``) and the
-hook is given the gain, so the law exported is the law checked.
+hook is given the gain, so the law exported is the law checked. With an inner rate
+loop (``GateSpec.rate_feedback``, the cascade ``u = K e + F ṙ + KV (ṙ − ẏ)`` of
+``gcs.synth.cascade``) ``plant`` is the plant itself and the gate judges the whole law:
+stability and the pole region on ``P_in`` (the inner loop closed, at 100 Hz sample by
+sample for the discrete checks), margins and ‖Ŵ2 T‖∞ on the loop broken at the plant
+input ``(K + KV s) P``, the step's control at the plant input (``S_in`` of the law's
+output, the reference rate through ``F + KV``).
 """
 
 from dataclasses import dataclass, field
@@ -20,6 +26,7 @@ import control as ct
 from ._lti import damping, freqresp_mag, frequency_grid, hinf_norm, loop_functions
 from .discretize import discretize_controller, discretize_plant
 from .errors import GateFailure, SynthesisError
+from .cascade import discrete_loops, inner_plant, inner_sensitivity, input_loop
 from .feedforward import reference_step
 from .weights import minimum_phase
 
@@ -77,6 +84,9 @@ class GateSpec:
         Gain F of a reference-rate feed-forward (u = K e + F ṙ, ṙ the rate of the
         reference shaped by G_R), in the plant's units: the step checks are repeated
         with it (needs G_R).
+    rate_feedback : float, optional
+        Gain KV of an inner loop on the output's rate (``u = w − KV ẏ``, the law's
+        reference rate term ``KV ṙ`` included), in the plant's units; needs G_R.
     """
 
     gain_margin_min: float = 2.0
@@ -97,6 +107,7 @@ class GateSpec:
     step_time: float = None
     nonlinear_check: object = None
     feedforward: float = None
+    rate_feedback: float = None
 
 
 @dataclass
@@ -142,14 +153,14 @@ def _max_re(poles):
     return float(np.max(np.real(poles))) if np.size(poles) else -np.inf
 
 
-def _stability_checks(label, P, K, spec, prewarp, out):
+def _stability_checks(label, P, K, spec, prewarp, out, Pd=None):
     lf = loop_functions(P, K)
     cl = ct.poles(lf["T"])
     out.append(Check(f"{label}stable", _max_re(cl), 0.0, _max_re(cl) < 0,
                      "max Re of closed-loop poles (1/s)", "<"))
     if spec.dt:
         Kd = discretize_controller(K, spec.dt, prewarp)
-        Pd = discretize_plant(P, spec.dt)
+        Pd = discretize_plant(P, spec.dt) if Pd is None else Pd
         cld = ct.poles(ct.feedback(ct.series(Kd, Pd), 1))
         m = float(np.max(np.abs(cld))) if cld.size else 0.0
         out.append(Check(f"{label}discrete_stable", m, 1.0, m < 1.0,
@@ -178,14 +189,27 @@ def verify_design(plant, controller, spec, reduced=None):
     report = GateReport()
     out = report.checks
     P, K = ct.ss(plant), ct.ss(controller)
-    L = ct.series(K, P)
+    kv = spec.rate_feedback
+    P0 = P
+    if kv is not None:
+        if not (np.isfinite(kv) and kv >= 0):
+            raise SynthesisError(f"GateSpec.rate_feedback {kv!r} must be finite and >= 0")
+        if spec.G_R is None:
+            raise SynthesisError("GateSpec.rate_feedback needs G_R (the law feeds the reference's rate)")
+        P = ct.ss(inner_plant(plant, kv))            # what the outer controller sees
+        Pd_in, Pd0, Pd_rate = discrete_loops(plant, kv, spec.dt) if spec.dt else (None, None, None)
+    else:
+        Pd_in = None
+    # the loop broken at the plant input: K P, or (K + KV s) P with the rate loop
+    loop_u = (lambda Kx: input_loop(P0, Kx, kv)) if kv is not None else (lambda Kx: ct.series(ct.ss(Kx), P))
+    L = loop_u(K)
     gm, pm, _sm, _wg, wc, _ws = ct.stability_margins(L)
     gm = float(gm) if np.isfinite(gm) else np.inf
     # Tustin is prewarped at the crossover so the discrete loop keeps it
     prewarp = spec.crossover or (float(wc) if np.isfinite(wc) and wc > 0 else None)
     if spec.dt and prewarp and prewarp >= np.pi / spec.dt:
         prewarp = None
-    lf = _stability_checks("", P, K, spec, prewarp, out)
+    lf = _stability_checks("", P, K, spec, prewarp, out, Pd_in)
     out.append(Check("gain_margin", gm, spec.gain_margin_min, gm >= spec.gain_margin_min,
                      "gain margin (factor)", ">="))
     out.append(Check("phase_margin", float(pm), spec.phase_margin_min,
@@ -198,7 +222,8 @@ def verify_design(plant, controller, spec, reduced=None):
         exported = ct.ss(reduced) if reduced is not None else K
         Kd = discretize_controller(exported, spec.dt, prewarp)
         Pd = discretize_plant(P, spec.dt)
-        gmd, pmd = _margins(ct.series(Kd, Pd))
+        gmd, pmd = _margins(ct.series(Kd, Pd) if kv is None else
+                            ct.parallel(ct.series(Kd, Pd0), ct.ss(kv * Pd_rate)))
         out.append(Check("discrete_phase_margin", pmd, spec.phase_margin_min,
                          bool(pmd >= spec.phase_margin_min),
                          f"deg at dt = {spec.dt:g} s (exported controller)", ">="))
@@ -222,13 +247,14 @@ def verify_design(plant, controller, spec, reduced=None):
         out.append(Check("franchek_sum", float(total[i]), 1.0, total[i] < 1.0,
                          f"max |W1 S| + |W2 T| over the grid, at {omega[i]:.4g} rad/s", "<"))
     if spec.W2hat is not None:
-        v = hinf_norm(ct.series(lf["T"], ct.ss(minimum_phase(spec.W2hat))))
+        T_u = lf["T"] if kv is None else ct.feedback(L, 1)
+        v = hinf_norm(ct.series(T_u, ct.ss(minimum_phase(spec.W2hat))))
         out.append(Check("robust_stability", v, 1.0, v < 1.0,
                          "||W2hat T||inf (multiplicative uncertainty)", "<"))
     controllers = [("", K)] + ([("reduced_", ct.ss(reduced))] if reduced is not None else [])
     if reduced is not None:
-        lfr = _stability_checks("reduced_", P, ct.ss(reduced), GateSpec(dt=spec.dt), prewarp, out)
-        gmr, pmr = _margins(lfr["L"])
+        lfr = _stability_checks("reduced_", P, ct.ss(reduced), GateSpec(dt=spec.dt), prewarp, out, Pd_in)
+        gmr, pmr = _margins(lfr["L"] if kv is None else loop_u(reduced))
         out.append(Check("reduced_phase_margin", pmr, spec.phase_margin_min,
                          bool(pmr >= spec.phase_margin_min), "deg", ">="))
         out.append(Check("reduced_gain_margin", gmr, spec.gain_margin_min,
@@ -245,7 +271,8 @@ def verify_design(plant, controller, spec, reduced=None):
                                   if ff is not None else [])
         for label, Kx in controllers:
             for tag, gain, how in laws:
-                u, e = reference_step(P, Kx, spec.G_R, spec.hbar, t, gain)
+                u, e = reference_step(P, Kx, spec.G_R, spec.hbar, t, gain + (kv or 0.0),
+                                      None if kv is None else inner_sensitivity(plant, kv))
                 peak = float(np.max(np.abs(u)))
                 out.append(Check(f"{label}{tag}peak_control", peak, spec.kappa, peak <= spec.kappa,
                                  f"max |u| for a step of {spec.hbar:g} through G_R over {tend:.3g} s{how}"))

@@ -17,7 +17,8 @@ from ._lti import siso_check
 from .errors import SynthesisError
 
 __all__ = ["PIDGains", "pid_at_crossover", "pid_tf", "CascadeStage", "CascadeResult", "design_cascade",
-           "helicopter_cascade", "plane_pitch_altitude_cascade"]
+           "helicopter_cascade", "plane_pitch_altitude_cascade", "plane_cascade", "heli_cascade_params",
+           "plane_cascade_params", "VEHICLE_RANGES"]
 
 
 @dataclass(frozen=True)
@@ -152,7 +153,10 @@ def pid_at_crossover(G, crossover, phase_margin=60.0, structure="PID", integral_
     C = pid_tf(kp, ki, kd, tf)
     L = C * G
     gm, pm, wca = _margins(L)
-    stable = bool(np.all(ct.poles(ct.feedback(L, 1)).real < 0))
+    # poles a zero cancels are left out (minreal): a pitch-rate model has a zero at the origin
+    # (constant elevator, steady attitude), which the integrator meets; that mode is the
+    # attitude, which the next loop out observes and holds
+    stable = bool(np.all(ct.poles(ct.minreal(ct.feedback(L, 1), verbose=False)).real < 0))
     return PIDGains(kp=float(kp), ki=float(ki), kd=float(kd), tf=float(tf), crossover=wc,
                     gain_margin=gm, phase_margin=pm, crossover_actual=wca, stable=stable)
 
@@ -216,21 +220,32 @@ def design_cascade(stages):
     return CascadeResult(gains=gains, closed_loops=loops)
 
 
-def helicopter_cascade(rate_model, rate_crossover, g=9.81, separation=4.0, phase_margin=60.0):
+def _stages(names, structures, kinematics, inner_model, crossover, separation, phase_margin, plants):
+    """Stages from inside out; ``plants`` (name → LTI) replaces a stage's kinematic plant."""
+    plants = dict(plants or {})
+    unknown = sorted(set(plants) - set(names[1:]))
+    if unknown:
+        raise SynthesisError(f"no outer stage {', '.join(map(repr, unknown))} to give a model to "
+                             f"(outer stages: {', '.join(names[1:])})")
+    models = [inner_model] + [plants.get(n, k) for n, k in zip(names[1:], kinematics)]
+    return [CascadeStage(n, m, crossover / separation ** k, phase_margin, st)
+            for k, (n, m, st) in enumerate(zip(names, models, structures))]
+
+
+def helicopter_cascade(rate_model, rate_crossover, g=9.81, separation=4.0, phase_margin=60.0,
+                       plants=None):
     """Rate → angle → velocity → position loops for one helicopter axis.
 
     The angle loop sees the rate loop and 1/s, the velocity loop the angle loop and
     g/s (small-angle tilt → acceleration), the position loop the velocity loop and 1/s.
-    Each crossover is ``separation`` times slower than the one inside it.
+    Each crossover is ``separation`` times slower than the one inside it. ``plants``
+    (stage name → LTI) replaces a kinematic stage plant by an identified model of that
+    stage (from its command to its output, without the loops inside it).
     """
     s = ct.tf("s")
-    w = [rate_crossover / separation ** k for k in range(4)]
-    return design_cascade([
-        CascadeStage("rate", rate_model, w[0], phase_margin, "PID"),
-        CascadeStage("angle", 1 / s, w[1], phase_margin, "P"),
-        CascadeStage("velocity", g / s, w[2], phase_margin, "PI"),
-        CascadeStage("position", 1 / s, w[3], phase_margin, "P"),
-    ])
+    return design_cascade(_stages(("rate", "angle", "velocity", "position"), ("PID", "P", "PI", "P"),
+                                  (1 / s, g / s, 1 / s), rate_model, rate_crossover, separation,
+                                  phase_margin, plants))
 
 
 def plane_pitch_altitude_cascade(pitch_model, airspeed, pitch_crossover, separation=4.0,
@@ -241,3 +256,86 @@ def plane_pitch_altitude_cascade(pitch_model, airspeed, pitch_crossover, separat
         CascadeStage("pitch", pitch_model, pitch_crossover, phase_margin, "PID"),
         CascadeStage("altitude", airspeed / s, pitch_crossover / separation, phase_margin, "PI"),
     ])
+
+
+def plane_cascade(rate_model, airspeed, rate_crossover, separation=4.0, phase_margin=60.0, plants=None):
+    """The plane's pitch-rate → pitch → altitude loops, as the emulator flies them.
+
+    ``rate_model``: nose-up elevator (rad) → pitch rate q (rad/s). The pitch loop (a
+    gain, ``1/PTCH2SRV_TCONST``) sees the rate loop and 1/s, the altitude loop (PI, as
+    TECS's height channel) the pitch loop and V/s (ḣ ≈ V θ at small angles of climb).
+    ``plants`` as in :func:`helicopter_cascade`.
+    """
+    if not (np.isfinite(airspeed) and airspeed > 0):
+        raise SynthesisError(f"airspeed must be positive, got {airspeed!r}")
+    s = ct.tf("s")
+    return design_cascade(_stages(("rate", "pitch", "altitude"), ("PID", "P", "PI"),
+                                  (1 / s, airspeed / s), rate_model, rate_crossover, separation,
+                                  phase_margin, plants))
+
+
+# The vehicle's ranges of the names exported below (autopilot/flight/control: heli_attitude,
+# heli_position, plane_attitude, tecs; gcs does not import the autopilot): a gain outside
+# them would be refused by the PARAM_SET, so the export refuses it first.
+VEHICLE_RANGES = {
+    "ATC_RAT_RLL_P": (0.0, 50.0), "ATC_RAT_RLL_I": (0.0, 50.0), "ATC_RAT_RLL_D": (0.0, 50.0),
+    "ATC_RAT_RLL_FLTD": (0.0, 200.0), "ATC_RAT_PIT_P": (0.0, 50.0), "ATC_RAT_PIT_I": (0.0, 50.0),
+    "ATC_RAT_PIT_D": (0.0, 50.0), "ATC_RAT_PIT_FLTD": (0.0, 200.0),
+    "ATC_ANG_RLL_P": (0.5, 20.0), "ATC_ANG_PIT_P": (0.5, 20.0),
+    "PSC_VELXY_P": (0.0, 50.0), "PSC_VELXY_I": (0.0, 50.0), "PSC_POSXY_P": (0.1, 5.0),
+    "PTCH2SRV_P": (0.0, 5.0), "PTCH2SRV_I": (0.0, 5.0), "PTCH2SRV_D": (0.0, 5.0),
+    "PTCH2SRV_FLTD": (0.0, 200.0), "PTCH2SRV_TCONST": (0.2, 2.0),
+    "TECS_TIME_CONST": (1.0, 20.0), "TECS_INTEG_GAIN": (0.0, 1.0),
+}
+
+
+def _fltd(g):
+    """AC_PID's derivative filter cut-off (Hz) for the filter time constant ``tf`` (0: none)."""
+    return 1.0 / (2 * np.pi * g.tf) if g.kd and g.tf > 0 else 0.0
+
+
+def _in_range(params):
+    for name, v in params.items():
+        lo, hi = VEHICLE_RANGES[name]
+        if not (np.isfinite(v) and lo <= v <= hi):
+            raise SynthesisError(f"{name} = {v:.4g} is outside the vehicle's range {lo:g}..{hi:g}: "
+                                 "change the crossover or the separation")
+    return params
+
+
+def heli_cascade_params(result, axis, g=9.81):
+    """ArduPilot names for a :func:`helicopter_cascade` design of ``axis`` ("roll"/"pitch").
+
+    Rate PID → ``ATC_RAT_RLL_*``/``ATC_RAT_PIT_*`` (stick per rad/s; FLTD in Hz), angle
+    gain → ``ATC_ANG_*_P`` (1/s), velocity PI → ``PSC_VELXY_P/I`` (the vehicle's
+    velocity PID gives an acceleration and leans ``atan(a/g)``: the design's tilt per m/s
+    times g), position gain → ``PSC_POSXY_P``. The horizontal loops are shared by both
+    axes; the rate loop's feed-forward ``ATC_RAT_*_FF`` is outside the loop and left alone.
+    """
+    if axis not in ("roll", "pitch"):
+        raise SynthesisError(f"axis must be roll or pitch, got {axis!r}")
+    ax = "RLL" if axis == "roll" else "PIT"
+    r, a, v, p = (result.gains[n] for n in ("rate", "angle", "velocity", "position"))
+    return _in_range({f"ATC_RAT_{ax}_P": r.kp, f"ATC_RAT_{ax}_I": r.ki, f"ATC_RAT_{ax}_D": r.kd,
+                      f"ATC_RAT_{ax}_FLTD": _fltd(r), f"ATC_ANG_{ax}_P": a.kp,
+                      "PSC_VELXY_P": g * v.kp, "PSC_VELXY_I": g * v.ki, "PSC_POSXY_P": p.kp})
+
+
+def plane_cascade_params(result, airspeed, spdweight=1.0):
+    """ArduPilot names for a :func:`plane_cascade` design.
+
+    Rate PID → ``PTCH2SRV_P/I/D/FLTD`` (elevator rad per rad/s at ``SCALING_SPEED`` =
+    the design airspeed); pitch gain → ``PTCH2SRV_TCONST`` = 1/kp; altitude PI → TECS's
+    height channel: its pitch demand is ``(2 − SPDWEIGHT)·Δh/(V·TIME_CONST)`` plus
+    ``INTEG_GAIN`` times that integrated, so ``TIME_CONST = (2 − SPDWEIGHT)/(V·kp)`` and
+    ``INTEG_GAIN = ki/kp``.
+    """
+    if not 0.0 <= spdweight < 2.0:
+        raise SynthesisError(f"TECS_SPDWEIGHT {spdweight:g} must be in 0..2 (2: pitch flies speed only)")
+    r, th, h = (result.gains[n] for n in ("rate", "pitch", "altitude"))
+    if h.kp <= 0:
+        raise SynthesisError("the altitude stage has no proportional gain: no TECS_TIME_CONST")
+    return _in_range({"PTCH2SRV_P": r.kp, "PTCH2SRV_I": r.ki, "PTCH2SRV_D": r.kd,
+                      "PTCH2SRV_FLTD": _fltd(r), "PTCH2SRV_TCONST": 1.0 / th.kp,
+                      "TECS_TIME_CONST": (2.0 - spdweight) / (airspeed * h.kp),
+                      "TECS_INTEG_GAIN": h.ki / h.kp})

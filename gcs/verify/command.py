@@ -1,11 +1,11 @@
 """``gcs bench paper`` and ``gcs bench montecarlo``: the seed paper's benchmark from the shell.
 
 ``gcs bench paper [--scenario NAME|FILE] [--out DIR] [--redesign] [--design FILE]`` flies
-the default loop, the mixed H2/H∞ controller (1-DOF on the height error, and 2-DOF with
-the climb-rate feed-forward) and the preview controllers on identical runs with and
+the default loop, the mixed H2/H∞ controller (1-DOF on the height error, 2-DOF with
+the climb-rate feed-forward, and the cascade behind an inner climb-rate loop) and the preview controllers on identical runs with and
 without disturbance, prints the table and the acceptance claims, and writes the plots.
 ``gcs bench montecarlo [--scenario ...] [--runs N] [--controller
-robust|robust-2dof|default|preview] [--dask] [--scheduler tcp://...]`` runs a seeded
+robust|robust-2dof|robust-cascade|default|preview] [--dask] [--scheduler tcp://...]`` runs a seeded
 campaign and prints the percentiles (and the clearance claim on a terrain route).
 
 Wire-up (``gcs/cli.py``): ``add_parser(subparsers)`` and ``run(args)``. Exit codes follow
@@ -35,7 +35,7 @@ def add_parser(subparsers):
     _common(mc)
     mc.add_argument("--runs", type=int, default=None, help="realisations (default: the scenario's)")
     mc.add_argument("--seed", type=int, default=None, help="campaign seed (default: the scenario's)")
-    mc.add_argument("--controller", choices=("robust", "robust-2dof", "default", "preview"),
+    mc.add_argument("--controller", choices=("robust", "robust-2dof", "robust-cascade", "default", "preview"),
                     default="robust")
     mc.add_argument("--chunk", type=int, default=125, help="runs per batch / Dask task")
     mc.add_argument("--dask", action="store_true", help="run the chunks on a Dask LocalCluster")
@@ -71,8 +71,8 @@ def _scenario(args):
 
 
 def controllers_for(args, scenario):
-    """(default, robust, robust 2-DOF, preview Np 600, preview tuned, preview + Kalman) and the
-    design record."""
+    """(default, robust, robust 2-DOF, robust cascade, preview Np 600, preview tuned, preview +
+    Kalman) and the design record."""
     from .controllers import DefaultLoop
     from .design import paper_controllers
 
@@ -111,8 +111,8 @@ def montecarlo(args) -> dict:
 
     scenario = _scenario(args)
     ctrls, _design = controllers_for(args, scenario)
-    ctrl = {"default": ctrls[0], "robust": ctrls[1], "robust-2dof": ctrls[2],
-            "preview": ctrls[3]}[args.controller]
+    ctrl = {"default": ctrls[0], "robust": ctrls[1], "robust-2dof": ctrls[2], "robust-cascade": ctrls[3],
+            "preview": ctrls[4]}[args.controller]
     runs = args.runs if args.runs is not None else scenario.monte_carlo.runs
     campaign = Campaign(scenario, ctrl, runs, seed=args.seed)
     if args.dask or args.scheduler:

@@ -7,8 +7,9 @@ same TECS autothrottle (airspeed held separately, as in the seed paper):
   height demand (it shapes the demand itself);
 * :class:`StateSpaceController` — a discrete SISO controller in the ``SSC_*`` slot's
   form (height error m → pitch demand rad, plus ``ff`` times the reference's climb
-  rate — ``SSC_FF``, the 2-DOF feed-forward; output clamped, conditional
-  integration, bumpless start), e.g. the mixed H2/H∞ design;
+  rate — ``SSC_FF``, the 2-DOF feed-forward — and ``kv`` times the climb-rate error —
+  ``SSC_KV``, the cascade's inner loop; output clamped, conditional integration,
+  bumpless start), e.g. the mixed H2/H∞ design;
 * :class:`PreviewController` — the preview LQR (``gcs.synth.preview``) on the identified
   pitch-demand → height model with the feed-forward of the next ``horizon`` reference
   samples. Its state is either measured (``state="measured"``: the model realised in
@@ -65,6 +66,8 @@ class StateSpaceController:
     reference's climb rate (m/s), u pitch demand (rad).
 
     ``ff`` (rad per m/s, ``SSC_FF``; 0: error feedback only) is the 2-DOF feed-forward;
+    ``kv`` (rad per m/s, ``SSC_KV``; 0: none) the cascade's inner loop on the climb-rate
+    error, ``u += kv·(v − ḣ)`` with ḣ the vehicle's estimated climb rate;
     ``plant_num``/``plant_den`` (continuous, pitch demand rad → height m) record the plant
     it was designed for; ``airframe``, ``loop``, ``airspeed`` what it was designed to fly.
     """
@@ -83,6 +86,7 @@ class StateSpaceController:
     plant_num: tuple = ()
     plant_den: tuple = ()
     ff: float = 0.0
+    kv: float = 0.0
     kind: str = "statespace"
     info: dict = field(default_factory=dict, compare=False)
 
@@ -172,6 +176,8 @@ def check_controller(ctrl, airframe: str, control_dt: float, airspeed: float,
         _require(all(np.all(np.isfinite(m)) for m in (A, B, C)) and math.isfinite(ctrl.D), name,
                  "matrices must be finite")
         _require(math.isfinite(ctrl.ff), name, f"feed-forward gain {ctrl.ff!r} must be finite")
+        _require(math.isfinite(ctrl.kv) and ctrl.kv >= 0.0, name,
+                 f"climb-rate gain {ctrl.kv!r} must be finite and >= 0")
         if n:
             radius = float(np.max(np.abs(np.linalg.eigvals(A.reshape(n, n)))))
             _require(radius < 1.0, name, f"unstable controller (max |eig(A)| = {radius:.4g})")
@@ -207,7 +213,13 @@ def check_controller(ctrl, airframe: str, control_dt: float, airspeed: float,
 def _closed_loop_radius(ctrl) -> float:
     import control as ct
 
-    P = ct.sample_system(ct.ss(ct.tf(list(ctrl.plant_num), list(ctrl.plant_den))), ctrl.dt, method="zoh")
+    plant = ct.tf(list(ctrl.plant_num), list(ctrl.plant_den))
+    if ctrl.kv:
+        from gcs.synth.cascade import discrete_loops
+
+        P = discrete_loops(plant, ctrl.kv, ctrl.dt)[0]     # the climb-rate loop closed at each sample
+    else:
+        P = ct.sample_system(ct.ss(plant), ctrl.dt, method="zoh")
     n = ctrl.order
     K = ct.ss(np.asarray(ctrl.A, float).reshape(n, n), np.asarray(ctrl.B, float).reshape(n, 1),
               np.asarray(ctrl.C, float).reshape(1, n), [[ctrl.D]], ctrl.dt) if n else \
@@ -256,6 +268,7 @@ class _StateSpaceRuntime:
         self.C = np.asarray(ctrl.C, float).reshape(n_ord)
         self.D = float(ctrl.D)
         self.ff = float(ctrl.ff)
+        self.kv = float(ctrl.kv)
         self.every = max(1, int(round(ctrl.dt / dt)))
         self.throttle_loop = _Autothrottle(n, loops)
         self.lo = max(self.throttle_loop.lo, ctrl.umin)
@@ -278,16 +291,18 @@ class _StateSpaceRuntime:
     def start(self, sig, h_meas, trim_pitch, trim_throttle, error0, rate0):
         self.throttle_loop.start(sig, trim_throttle)
         if self.n_ord:
-            target = trim_pitch - self.ff * rate0
+            target = trim_pitch - self.ff * rate0 - self.kv * (rate0 - sig["climb"])
             self.x = (error0[:, None] * self._init_e[None, :] + target[:, None] * self._init_u[None, :])
         self.output = clip(trim_pitch, self.lo, self.hi)
 
-    def pitch(self, k, e, rate=0.0):
+    def pitch(self, k, e, rate=0.0, climb=0.0):
         if k % self.every:
             return self.output                       # held between controller samples
         lo, hi = self.lo, self.hi
         C, D = self.C, self.D
-        feed = self.ff * rate                        # the 2-DOF term (SSC_FF · climb-rate reference)
+        # the 2-DOF term (SSC_FF · climb-rate reference) and the cascade's inner climb-rate
+        # loop (SSC_KV · (reference − estimated climb rate)): static, outside the state update
+        feed = self.ff * rate + self.kv * (rate - climb)
         u_raw = D * e + feed
         for j in range(self.n_ord):
             u_raw = u_raw + C[j] * self.x[:, j]
@@ -307,7 +322,7 @@ class _StateSpaceRuntime:
         return u
 
     def step(self, k, sig, h_meas, accel_x, demand, shaped, coord, dt, rate):
-        pitch = self.pitch(k, shaped - h_meas, rate)
+        pitch = self.pitch(k, shaped - h_meas, rate, sig["climb"])
         return pitch, self.throttle_loop.throttle(sig, accel_x, dt)
 
 

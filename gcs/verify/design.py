@@ -42,13 +42,14 @@ __all__ = ["DT", "K_ID", "BAND", "EPS", "Design", "DESIGN", "PAPER_DESIGN", "ide
            "controller_file", "identify", "frequency_response", "synthesise", "chirp", "sweep_batch",
            "robust_controller", "integrator_model", "height_rate_model", "design_paper", "with_design",
            "preview_design", "paper_controllers", "write_design", "read_design", "DESIGN_FILE",
-           "PaperDesign", "ROBUST_NAME", "ROBUST_2DOF_NAME"]
+           "PaperDesign", "ROBUST_NAME", "ROBUST_2DOF_NAME", "ROBUST_CASCADE_NAME", "CASCADE_FILE"]
 
 DT = 0.01
 K_ID = 0.02          # rad of pitch demand per m of height error: the identification loop
 BAND = (0.2, 4.5)    # rad/s: what a 150 s chirp of 0.02-1 Hz supports
 EPS = 0.05           # rad/s: the integrator's stand-in pole
 DESIGN_FILE = "paper_design.json"
+CASCADE_FILE = "paper_cascade.json"
 _FORMAT = "skyloop-altitude-design"
 
 
@@ -158,8 +159,16 @@ def _w3(design):
     return design.w3 * ct.tf([1.0 / a, 1.0], [1.0 / (design.w3_rise * a), 1.0])
 
 
-def synthesise(P0, W2hat, design=DESIGN, feedforward=False):
+def synthesise(P0, W2hat, design=DESIGN, feedforward=False, cascade=False):
     """Mixed H2/H∞ altitude controller; returns (discrete controller in m → rad, GateReport, info).
+
+    ``cascade``: first close an inner climb-rate loop, pitch ``KV·(ḣ_ref − ḣ)`` (``SSC_KV``,
+    the gain by ``gcs.synth.cascade.rate_loop_gain``'s rule on P0 and W2hat), then design
+    the same way on ``P_in = P0/(1 + KV s P0)`` with the weight ``W2hat·S_in``
+    (``inner_weight``); the feed-forward (with ``feedforward``) is P_in's inverse velocity
+    gain less the ``KV`` the law already feeds, its share limited by κ at the plant input
+    (``S_in`` of the law's output); the gate judges the whole law (``rate_feedback``).
+    ``info["kv"]`` holds KV (0 without the cascade).
 
     ``feedforward``: also design the climb-rate feed-forward (rad per m/s; ``info``
     holds it as ``feedforward``, with ``feedforward_inverse`` 1/velocity gain and
@@ -177,9 +186,18 @@ def synthesise(P0, W2hat, design=DESIGN, feedforward=False):
     s = ct.tf("s")
     G_R = 1 / ((3 * s + 1) * (0.5 * s + 1))
     lam = design.scale
-    Ps = P0 * lam
+    kv, inner, W_design, P_design = 0.0, {}, W2hat, P0
+    if cascade:
+        from gcs.synth.cascade import inner_plant, inner_weight, rate_loop_gain
+
+        rl = rate_loop_gain(P0, W2hat, integrator=EPS)
+        kv = rl.kv
+        P_design, W_design = inner_plant(P0, kv), inner_weight(W2hat, P0, kv)
+        inner = dict(inner_crossover=rl.crossover, inner_phase_margin=rl.phase_margin,
+                     inner_robust=rl.robust, inner_bandwidth=rl.bandwidth)
+    Ps = P_design * lam
     hbar, delta = design.hbar * lam, design.delta * lam
-    fw = franchek_weights(Ps, W2hat, G_R, design.kappa, delta, hbar,
+    fw = franchek_weights(Ps, W_design, G_R, design.kappa, delta, hbar,
                           low_frequency_boost=design.boost, boost_corner=design.corner)
     w3 = _w3(design)
     hres = hinf_mixsyn(Ps, fw.W1, fw.W2, w3, rho=design.rho, factor=design.gamma_factor)
@@ -193,35 +211,49 @@ def synthesise(P0, W2hat, design=DESIGN, feedforward=False):
     spec = GateSpec(dt=DT, region=region, W2hat=W2hat, G_R=G_R, kappa=design.kappa, hbar=hbar,
                     delta=delta)
     K = red.controller * lam        # u = K e with e in metres
-    _gm, _pm, _sm, _wg, wc, _ws = ct.stability_margins(ct.series(ct.ss(K), ct.ss(P0)))
+    _gm, _pm, _sm, _wg, wc, _ws = ct.stability_margins(ct.series(ct.ss(K), ct.ss(P_design)))
     prewarp = float(wc) if np.isfinite(wc) and 0 < wc < np.pi / DT else None
+    if cascade:
+        # the gate is given the plant itself and judges the whole law (inner loop included);
+        # Tustin prewarped at the outer loop's crossover, as exported
+        spec.rate_feedback, spec.crossover = kv / lam, prewarp
     Kd = discretize_controller(K, DT, prewarp)
     ff = dict(feedforward=0.0)
     if feedforward:
         # the static inverse of the model's velocity gain (its integrator is the −EPS stand-in),
         # then the share of it a step of hbar through G_R leaves within kappa, for the full and
         # the reduced controller, on the gate's own time grid; in design units u per (m·lam)/s
-        inverse = rate_feedforward(P0, integrator=EPS)
+        if cascade:
+            from gcs.synth.cascade import inner_sensitivity
+
+            # P_in's stand-in integrator moved with the inner loop: its slowest pole
+            slow = float(-np.min(np.abs(ct.poles(P_design))))
+            inverse = rate_feedforward(P_design, integrator=-slow) - kv
+            S_in = inner_sensitivity(P0, kv)
+        else:
+            inverse, S_in = rate_feedforward(P0, integrator=EPS), None
         wc_full = ct.stability_margins(ct.series(ct.ss(mres.controller), ct.ss(Ps)))[4]
         t = np.linspace(0.0, 20.0 / max(wc_full if np.isfinite(wc_full) and wc_full > 0 else 0.1, 1e-3),
                         20001)
-        share = min(effort_limited_share(Ps, Kx, inverse / lam, G_R, hbar, design.kappa, t)
+        share = min(effort_limited_share(Ps, Kx, inverse / lam, G_R, hbar, design.kappa, t,
+                                         base=kv / lam, input_filter=S_in)
                     for Kx in (mres.controller, red.controller))
         ff = dict(feedforward=share * inverse, feedforward_inverse=inverse, feedforward_share=share)
         spec.feedforward = share * inverse / lam
-        spec.nonlinear_check = _nonlinear_step_check(P0, lam, prewarp, design)
-    report = verify_design(Ps, mres.controller, spec, reduced=red.controller)
+        spec.nonlinear_check = _nonlinear_step_check(P0, lam, prewarp, design, kv=kv)
+    report = verify_design(P0 * lam if cascade else Ps, mres.controller, spec, reduced=red.controller)
     lf = loop_functions(ct.ss(Ps), red.controller)
     omega = np.geomspace(1e-3, 1e3, 4000)
     franchek = float(np.max(freqresp_mag(ct.series(lf["S"], ct.ss(fw.W1)), omega)
                             + freqresp_mag(ct.series(lf["T"], ct.ss(fw.W2)), omega)))
     info = dict(gamma_opt=hres.gamma_opt, gamma=hres.gamma, hinf=mres.hinf_norm, h2=mres.h2_norm,
-                order=red.order, crossover=float(wc), franchek_sum=franchek, **ff)
+                order=red.order, crossover=float(wc), franchek_sum=franchek, kv=kv, **inner, **ff)
     return Kd, report, info
 
 
-def _nonlinear_step_check(P0, lam, prewarp, design, hold=30.0):
-    """The gate's nonlinear hook: the exported 2-DOF law on the full nonlinear plane.
+def _nonlinear_step_check(P0, lam, prewarp, design, hold=30.0, kv=0.0):
+    """The gate's nonlinear hook: the exported 2-DOF law (with ``kv``: the cascade) on the
+    full nonlinear plane.
 
     A step of h̄ up and back down (TECS's shaping, calm air, the nominal airframe, the
     batched simulator): max |e| ≤ δ, and the elevator never at its travel limit.
@@ -239,7 +271,7 @@ def _nonlinear_step_check(P0, lam, prewarp, design, hold=30.0):
 
         Kd = discretize_controller(ct.ss(Kc) * lam, DT, prewarp)
         ff = ff_design * lam       # rad per m/s
-        ctrl = robust_controller(Kd, P0, design.kappa, name="2-DOF gate check", ff=ff)
+        ctrl = robust_controller(Kd, P0, design.kappa, name="2-DOF gate check", ff=ff, kv=kv)
         duration = 5.0 + 2 * hold
         ref = staircase_reference(duration, DT, 100.0, (100.0 + design.hbar, 100.0), 5.0, hold,
                                   PlaneLoopParams().tecs, extra=1.0)
@@ -249,7 +281,7 @@ def _nonlinear_step_check(P0, lam, prewarp, design, hold=30.0):
                                                  draws).figures.items()}
         ok = f["max_error"] <= design.delta and f["saturated_time"] == 0.0
         return Check("nonlinear", f["max_error"], design.delta, bool(ok),
-                     f"2-DOF law (FF {ff:.4g} rad per m/s) on the nonlinear plane, a {design.hbar:g} m "
+                     f"2-DOF law (FF {ff:.4g}, KV {kv:.4g} rad per m/s) on the nonlinear plane, a {design.hbar:g} m "
                      f"step up and down through TECS's shaping: max |e| (m); max |de| "
                      f"{f['max_elevator']:.3f} of {airframe.max_elevator:g} rad, "
                      f"{f['saturated_time']:.2f} s at the limit")
@@ -310,12 +342,14 @@ def sweep_batch(duration=150.0, magnitude=4.0, f_start=0.02, f_stop=1.0, settle=
 # ------------------------------------------------------------------ controllers
 ROBUST_NAME = "robust (mixed H2/Hinf)"
 ROBUST_2DOF_NAME = "robust 2-DOF (+ climb-rate FF)"
+ROBUST_CASCADE_NAME = "robust cascade (climb-rate loop + H2/Hinf)"
 
 
-def robust_controller(Kd, P0, kappa, info=None, name=ROBUST_NAME, airspeed=25.0, ff=0.0):
+def robust_controller(Kd, P0, kappa, info=None, name=ROBUST_NAME, airspeed=25.0, ff=0.0, kv=0.0):
     """The discrete design as the ``SSC_*`` slot flies it (values float32, as the vehicle holds them).
 
-    ``ff``: the climb-rate feed-forward ``SSC_FF`` (rad per m/s; 0: the 1-DOF law).
+    ``ff``: the climb-rate feed-forward ``SSC_FF`` (rad per m/s; 0: the 1-DOF law);
+    ``kv``: the cascade's inner climb-rate gain ``SSC_KV`` (rad per m/s; 0: none).
     """
     import control as ct
 
@@ -329,7 +363,7 @@ def robust_controller(Kd, P0, kappa, info=None, name=ROBUST_NAME, airspeed=25.0,
         float(K.dt), float(f32(-kappa)), float(f32(kappa)), airspeed=airspeed,
         plant_num=tuple(float(v) for v in np.ravel(P0.num[0][0])),
         plant_den=tuple(float(v) for v in np.ravel(P0.den[0][0])), ff=float(np.float32(ff)),
-        info=dict(info or {}))
+        kv=float(np.float32(kv)), info=dict(info or {}))
 
 
 def integrator_model(P0):
@@ -408,7 +442,9 @@ def preview_design(P0, Np=600, Q=50.0, R=10.0, tol=None, state="measured", noise
 class PaperDesign:
     """What the comparison needs: the identified model and the robust design, with provenance.
 
-    ``K_FF``: the 2-DOF law's climb-rate feed-forward (rad per m/s, ``SSC_FF``).
+    ``K_FF``: the 2-DOF law's climb-rate feed-forward (rad per m/s, ``SSC_FF``);
+    ``K_KV``: the cascade's inner climb-rate gain (rad per m/s, ``SSC_KV``; 0, and
+    optional in the file, for a design without the inner loop).
     """
 
     plant_num: tuple
@@ -426,6 +462,7 @@ class PaperDesign:
     info: dict
     gate: str
     source: str
+    K_KV: float = 0.0
 
     def plant(self):
         import control as ct
@@ -449,15 +486,21 @@ def _tf_lists(sys):
     return (tuple(float(v) for v in np.ravel(sys.num[0][0])), tuple(float(v) for v in np.ravel(sys.den[0][0])))
 
 
-def design_paper(design=PAPER_DESIGN) -> PaperDesign:
-    """Redo the whole chain: batched identification flight, identification, synthesis, gate."""
+def design_paper(design=PAPER_DESIGN, cascade=False, identified=None) -> PaperDesign:
+    """Redo the whole chain: batched identification flight, identification, synthesis, gate.
+
+    ``cascade``: the cascade law (inner climb-rate loop, then the 2-DOF design on P_in);
+    ``identified``: (P0, W2hat, fit) of an identification already flown (shared by both).
+    """
     import control as ct
 
     from gcs.synth import GateFailure
 
-    rows = sweep_batch()
-    P0, W2hat, _fr, fit = identify(rows)
-    Kd, report, info = synthesise(P0, W2hat, design, feedforward=True)
+    if identified is None:
+        P0, W2hat, _fr, fit = identify(sweep_batch())
+    else:
+        P0, W2hat, fit = identified
+    Kd, report, info = synthesise(P0, W2hat, design, feedforward=True, cascade=cascade)
     if not report.passed:
         raise GateFailure(report)
     K = ct.ss(Kd)
@@ -469,7 +512,9 @@ def design_paper(design=PAPER_DESIGN) -> PaperDesign:
                        float(np.ravel(K.D)[0]), float(info["feedforward"]), float(K.dt), design.kappa,
                        asdict(design),
                        {k: float(v) for k, v in info.items()}, report.summary(),
-                       "batched closed-loop chirp (gcs.verify.design.sweep_batch) -> identify -> synthesise")
+                       "batched closed-loop chirp (gcs.verify.design.sweep_batch) -> identify -> synthesise"
+                       + (" (cascade: climb-rate loop, then on P_in)" if cascade else ""),
+                       K_KV=float(info["kv"]))
 
 
 def write_design(path, pd: PaperDesign) -> None:
@@ -477,13 +522,14 @@ def write_design(path, pd: PaperDesign) -> None:
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
 
 
-def read_design(path=None) -> PaperDesign:
-    """The cached design (default: the packaged ``data/paper_design.json``); strict reading."""
+def read_design(path=None, packaged=DESIGN_FILE) -> PaperDesign:
+    """The cached design (default: the packaged ``data/<packaged>``, the 2-DOF design;
+    :data:`CASCADE_FILE` the cascade); strict reading."""
     from .scenario import strict_fields
 
     if path is None:
-        text = resources.files("gcs.verify").joinpath("data").joinpath(DESIGN_FILE).read_text()
-        source = f"gcs/verify/data/{DESIGN_FILE}"
+        text = resources.files("gcs.verify").joinpath("data").joinpath(packaged).read_text()
+        source = f"gcs/verify/data/{packaged}"
     else:
         try:
             text = Path(path).read_text()
@@ -498,27 +544,45 @@ def read_design(path=None) -> PaperDesign:
         raise VerifyError(f"{source}: not a {_FORMAT} file")
     body = {k: v for k, v in doc.items() if k not in ("format", "version")}
     names = [f.name for f in fields(PaperDesign)]
-    strict_fields(source, "", body, names, names)
+    strict_fields(source, "", body, names, [n for n in names if n != "K_KV"])
     tuples = {k: tuple(v) if isinstance(v, list) else v for k, v in body.items()}
     return PaperDesign(**tuples)
 
 
-def paper_controllers(redo=False, design_path=None, tuned_tol=1e-3, airspeed=25.0):
+def paper_controllers(redo=False, design_path=None, tuned_tol=1e-3, airspeed=25.0, cascade_path=None):
     """The compared designs and the :class:`PaperDesign` behind them.
 
-    Returns ((robust 1-DOF, robust 2-DOF, preview Np 600, preview tuned horizon,
-    preview + Kalman Np 600), design); the two robust laws share the feedback, the
-    2-DOF one adds the design's climb-rate feed-forward ``K_FF``.
+    Returns ((robust 1-DOF, robust 2-DOF, robust cascade, preview Np 600, preview tuned
+    horizon, preview + Kalman Np 600), design); the two robust laws share the feedback,
+    the 2-DOF one adds the design's climb-rate feed-forward ``K_FF``; the cascade is its
+    own design (``data/paper_cascade.json``: an inner climb-rate loop ``K_KV``, then the
+    2-DOF design on the inner-loop-closed plant, from the same identification; with
+    another ``design_path`` and no ``cascade_path``, designed on that file's model).
     """
-    pd = design_paper() if redo else read_design(design_path)
+    if redo:
+        P0, W2hat, _fr, fit = identify(sweep_batch())
+        pd = design_paper(identified=(P0, W2hat, fit))
+        pc = design_paper(cascade=True, identified=(P0, W2hat, fit))
+    else:
+        pd = read_design(design_path)
+        if cascade_path or design_path is None:
+            pc = read_design(cascade_path, packaged=CASCADE_FILE)
+        else:
+            # another design file: the cascade designed on that file's model (a few seconds)
+            from types import SimpleNamespace
+
+            pc = design_paper(cascade=True, identified=(pd.plant(), pd.w2hat(),
+                                                        SimpleNamespace(cost=pd.info.get("fit_cost", math.nan))))
     P0 = pd.plant()
     robust = robust_controller(pd.discrete(), P0, pd.kappa, pd.info, airspeed=airspeed)
     robust2 = robust_controller(pd.discrete(), P0, pd.kappa, pd.info, name=ROBUST_2DOF_NAME,
                                 airspeed=airspeed, ff=pd.K_FF)
+    casc = robust_controller(pc.discrete(), pc.plant(), pc.kappa, pc.info, name=ROBUST_CASCADE_NAME,
+                             airspeed=airspeed, ff=pc.K_FF, kv=pc.K_KV)
     preview = preview_design(P0, 600, 50.0, 10.0, kappa=pd.kappa, airspeed=airspeed)
     tuned = preview_design(P0, 600, 50.0, 10.0, tol=tuned_tol, kappa=pd.kappa, airspeed=airspeed)
     kalman = preview_design(P0, 600, 50.0, 10.0, state="kalman", kappa=pd.kappa, airspeed=airspeed)
-    return (robust, robust2, preview, tuned, kalman), pd
+    return (robust, robust2, casc, preview, tuned, kalman), pd
 
 
 def with_design(**changes) -> Design:

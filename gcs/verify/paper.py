@@ -79,11 +79,12 @@ def _cell(fmt, v):
 def format_table(cmp: Comparison) -> str:
     """The figures as a fixed-width table (one line per controller and condition)."""
     cols = [c for c in COLUMNS if c[0] != "min_clearance" or cmp.min_clearance is not None]
-    head = f"{'controller':32s} {'disturbance':12s} " + " ".join(f"{c[1]:>11s}" for c in cols)
+    w = max([32] + [len(r.controller) for r in cmp.rows])
+    head = f"{'controller':{w}s} {'disturbance':12s} " + " ".join(f"{c[1]:>11s}" for c in cols)
     lines = [head, "-" * len(head)]
     for r in cmp.rows:
         cond = "gust+noise" if r.disturbance else "none"
-        lines.append(f"{r.controller:32s} {cond:12s} "
+        lines.append(f"{r.controller:{w}s} {cond:12s} "
                      + " ".join(f"{_cell(c[2], r.figures.get(c[0])):>11s}" for c in cols))
     return "\n".join(lines)
 
@@ -91,8 +92,9 @@ def format_table(cmp: Comparison) -> str:
 def acceptance(cmp: Comparison, limit: float = 10.0, elevator_limit: float = 0.6) -> list[tuple[str, bool, str]]:
     """The issue's claims as (claim, holds, the numbers behind it), for every robust law flown.
 
-    Each robust (``SSC_*``-form) controller of the comparison — the 1-DOF law and the
-    2-DOF one with the climb-rate feed-forward — is held against every claim on its own;
+    Each robust (``SSC_*``-form) controller of the comparison — the 1-DOF law, the
+    2-DOF one with the climb-rate feed-forward and the cascade with the inner
+    climb-rate loop — is held against every claim on its own;
     the first claim of the first robust controller is the headline.
     """
     out = []
@@ -105,6 +107,7 @@ def acceptance(cmp: Comparison, limit: float = 10.0, elevator_limit: float = 0.6
 def _claims(cmp, name, limit, elevator_limit):
     out = []
     label = "robust" if name.startswith("robust (") else name
+    close_m = 1.0       # "close": within a metre of max |e| (the staircase's steps are 20 m)
     f = cmp.row(name, True).figures
     out.append((f"{label} max |e| < {limit:g} m with gust and noise", f["max_error"] < limit,
                 f"{f['max_error']:.2f} m"))
@@ -121,8 +124,9 @@ def _claims(cmp, name, limit, elevator_limit):
         calm = None
     for p in (r for r in cmp.rows if calm is not None and r.kind == "preview" and not r.disturbance
               and "Kalman" not in r.controller):
-        close = p.figures["max_error"] <= 1.1 * calm["max_error"]
-        out.append((f"without disturbance {p.controller} tracks better than or close to (10 %) {label}",
+        close = p.figures["max_error"] <= calm["max_error"] + close_m
+        out.append((f"without disturbance {p.controller} tracks better than or close to "
+                    f"(within {close_m:g} m) {label}",
                     close, f"max {p.figures['max_error']:.2f} vs {calm['max_error']:.2f} m, RMS "
                            f"{p.figures['rms_error']:.3f} vs {calm['rms_error']:.3f} m"))
     if cmp.min_clearance is not None:

@@ -13,8 +13,9 @@ gcs.synth, exported through the gate). Against the process, what this proves:
 * a destabilising controller with a stable A (positive feedback) is accepted by the
   checks but reverted by the divergence guard within ``SSC_GRD_TIME``; the vehicle
   goes back to the previous controller and keeps its altitude;
-* a 2-DOF set (the same feedback with the climb-rate feed-forward ``SSC_FF``, inside
-  its checksum) is committed, and the 1-DOF file after it zeroes the stale ``SSC_FF``
+* a 2-DOF set (the same feedback with the climb-rate feed-forward ``SSC_FF`` and a
+  climb-rate loop ``SSC_KV``, inside its checksum) is committed, and the 1-DOF file
+  after it zeroes the stale ``SSC_FF`` and ``SSC_KV``
   so the vehicle's checksum matches the file's again;
 * without a terminal and without ``--yes`` nothing is changed (exit 2).
 """
@@ -157,22 +158,24 @@ def test_upload_commit_and_fly_then_bad_controllers_are_refused_or_reverted(
     assert abs(after[-1] - 100.0) < 3.0, after[-10:]
     assert np.all(np.abs(after - 100.0) < 30.0)
 
-    # the 2-DOF set: SSC_FF is part of the checksum the vehicle recomputes and reports
+    # the 2-DOF set with the cascade's climb-rate loop: SSC_FF and SSC_KV are part of the
+    # checksum the vehicle recomputes and reports
     from gcs.synth import rate_feedforward
     from gcs.synth.export import controller_params, format_params
     from gcs.verify.design import EPS
 
-    two = controller_params(Kd, -0.26, 0.26, ff=0.5 * rate_feedforward(P0, integrator=EPS))
+    two = controller_params(Kd, -0.26, 0.26, ff=0.5 * rate_feedforward(P0, integrator=EPS), kv=0.01)
     two_path = tmp_path / "two_dof.param"
     two_path.write_text(format_params(two))
     run = gcs("tune", "upload", two_path, "--yes", *link)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "SSC_FF" in run.stdout and _param(ap, "SSC_FF") == pytest.approx(two["SSC_FF"], rel=1e-6)
+    assert _param(ap, "SSC_KV") == pytest.approx(0.01, rel=1e-6)
     assert _param(ap, "SSC_ACTIVE") == float(np.float32(two["SSC_CRC"])) != crc
     # back to the 1-DOF file (no SSC_FF in it): the stale gain is written as 0, the commit holds
     run = gcs("tune", "upload", path, "--yes", *link)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "SSC_FF" in run.stdout and _param(ap, "SSC_FF") == 0.0
+    assert "SSC_FF" in run.stdout and _param(ap, "SSC_FF") == 0.0 and _param(ap, "SSC_KV") == 0.0
     assert _param(ap, "SSC_ACTIVE") == crc
 
 
@@ -197,3 +200,58 @@ def test_bad_files_are_refused_before_connecting(designed, tmp_path):
     none.write_text("TECS_CLMB_MAX,5\n")
     run = gcs("tune", "upload", none, "--yes", "--connect", "udpin:127.0.0.1:9", "--wait", "1")
     assert run.returncode == 2 and "no state-space controller" in run.stderr
+
+
+def _upload_on_a_terminal(path, link, answer, timeout=120.0):
+    """``gcs tune upload`` with its stdin/stdout on a pty; ``answer`` typed at the prompt."""
+    import os
+    import pty
+    import select
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", "tune", "upload", str(path), *map(str, link)],
+                            cwd=REPO, stdin=slave, stdout=slave, stderr=slave, close_fds=True)
+    os.close(slave)
+    seen, answered = b"", False
+    deadline = time.monotonic() + timeout
+    try:
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([master], [], [], 0.5)
+            if ready:
+                try:
+                    chunk = os.read(master, 4096)
+                except OSError:          # the child closed the terminal (exited)
+                    break
+                if not chunk:
+                    break
+                seen += chunk
+            if not answered and b"[y/N]" in seen:
+                os.write(master, answer.encode() + b"\n")
+                answered = True
+            if proc.poll() is not None and not ready:
+                break
+        code = proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+    return code, seen.decode(errors="replace"), answered
+
+
+@pytest.mark.timeout(300)
+def test_confirmation_prompt_on_a_terminal_no_changes_nothing_yes_commits(start_autopilot, udp_port,
+                                                                         designed):
+    path, params, _Kd, _P0 = designed
+    ap = start_autopilot("plane", speedup=SPEEDUP, client_ports=[udp_port], args=["--airborne"])
+    link = ["--sysid", ap.sysid, "--connect", f"udpin:127.0.0.1:{udp_port}"]
+    a00 = _param(ap, "SSC_A00")
+    code, out, answered = _upload_on_a_terminal(path, link, "n")
+    assert answered, out
+    assert code == 2 and "not confirmed: nothing was changed" in out, out
+    assert "SSC_A00" in out                                     # the diff was shown before asking
+    assert _param(ap, "SSC_ACTIVE") == 0 and _param(ap, "SSC_A00") == a00
+    code, out, answered = _upload_on_a_terminal(path, link, "y")
+    assert answered and code == 0, out
+    crc = float(np.float32(params["SSC_CRC"]))
+    assert f"committed: SSC_ACTIVE = {int(crc)}" in out, out
+    assert _param(ap, "SSC_ACTIVE") == crc

@@ -191,7 +191,8 @@ PLANE_NAV_PARAMS = (
 PLANE_SSC_PARAMS = ssc_params("SSC_", "altitude loop (height error m -> pitch demand rad)", "m", "rad",
                               {0: "off", 1: "altitude loop"}, 1, bitmask=False, out_limit=1.0,
                               grd_err=25.0,
-                              feedforward=("s/m", "reference climb rate (rad of pitch demand per m/s)"))
+                              feedforward=("s/m", "reference climb rate (rad of pitch demand per m/s)"),
+                              rate_feedback="climb-rate error, reference - estimated (rad per m/s)")
 
 PLANE_PARAMS = (*PLANE_ATTITUDE_PARAMS, TECS_PARAMS, L1_PARAMS, *STEER_PARAMS, *PLANE_NAV_PARAMS,
                 PLANE_SSC_PARAMS)
@@ -326,9 +327,11 @@ class PlanePilot:
         ref = self.height_ref.update(demand, dt, p.hdem_tconst, climb_max, p.sink_max, p.vert_acc)
         error = ref + self.height_offset - h
         # the feed-forward acts on the shaped reference's climb rate (the axis-23 offset,
-        # an identification input, stays on the error alone)
+        # an identification input, stays on the error alone); SSC_KV's inner loop on that
+        # rate less the estimated climb rate
         pitch = self.ssc.step("altitude", error, self.nav_pitch, dt, math.radians(p.pitch_min),
-                              math.radians(p.pitch_max), reference_rate=self.height_ref.rate)
+                              math.radians(p.pitch_max), reference_rate=self.height_ref.rate,
+                              rate=-nav.velocity_ned[2])
         if pitch is None:
             return None
         self.ssc_flying = True

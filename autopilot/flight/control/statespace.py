@@ -16,6 +16,8 @@ Parameters (prefix ``<P>`` = ``SSC_`` on the plane, ``SSH_`` on the helicopter)
 ``UMIN UMAX``    output limits (the loop's output units)
 ``FF``           plane only: reference-rate feed-forward (rad of pitch demand per m/s of
                  the shaped reference's climb rate; 0 = error feedback only, 1-DOF)
+``KV``           plane only: inner climb-rate loop (rad of pitch demand per m/s of
+                 climb-rate error, reference − estimated; 0 = none; ≥ 0)
 ``CRC``          CRC-32 of the set (see :func:`param_crc`), as signed INT32
 ``COMMIT``       write the CRC here to switch the staged set in
 ``ACTIVE``       read-only status: the CRC of the controller flying, 0 = the default loop
@@ -36,16 +38,19 @@ MAVLink C-cast as a float (ArduPilot's encoding), so an INT32 above 2²⁴ reach
 the vehicle rounded to 24 significant bits, and so does the ground station's
 echo check.
 
-Running: ``u = C x + D e + FF·v``, ``v`` the loop's reference rate (the plane's
-climb-rate reference; a two-degree-of-freedom law: the feedback acts on the
-error, the feed-forward on the reference alone). The output is clamped to
+Running: ``u = C x + D e + FF·v + KV·(v − ẏ)``, ``v`` the loop's reference rate (the
+plane's climb-rate reference; a two-degree-of-freedom law: the feedback acts on the
+error, the feed-forward on the reference alone) and ``ẏ`` the vehicle's estimate of
+its output's rate (the plane's climb rate, NavState): with ``KV`` the controller is the
+outer loop of a cascade (``gcs.synth.cascade``: designed on the plant with this
+static climb-rate loop closed). The output is clamped to
 ``UMIN…UMAX`` (and to the loop's own limits); while it is clamped, a state update
 that would drive the output further into the limit is skipped (conditional
 integration, the anti-windup of :mod:`autopilot.flight.control.pid`). At every
 hand-over (engage, commit in flight, revert) the state is chosen so the first
 output equals the output the loop was flying (bumpless transfer): the state
 closest to equilibrium for the current error, ``min ‖(I − A)x − B e‖`` subject to
-``C x + D e + FF·v = u``.
+``C x + D e + FF·v + KV·(v − ẏ) = u``.
 
 Guard: the loop reverts to the last good controller (the one committed before,
 if any) or to the default loop, with a STATUSTEXT, when the state becomes
@@ -78,13 +83,16 @@ def _f32(x: float) -> float:
 
 
 def param_crc(order: int, dt: float, A, B, C, D: float, umin: float, umax: float,
-              ff: float = 0.0) -> int:
+              ff: float = 0.0, kv: float = 0.0) -> int:
     """CRC-32 (``zlib.crc32``) of the float32 little-endian values ORDER, DT, A row-major,
-    B, C, D, UMIN, UMAX and, only when it is not 0, FF, as a signed INT32 (the definition
-    in ``gcs.synth.export``; a set without feed-forward keeps the checksum it always had)."""
+    B, C, D, UMIN, UMAX, then FF when FF or KV is not 0 and KV when it is not 0, as a signed
+    INT32 (the definition in ``gcs.synth.export``; a set without feed-forward or rate loop
+    keeps the checksum it always had, and FF = x, KV = 0 cannot read as FF = 0, KV = x)."""
     values = [order, dt] + [a for row in A for a in row] + list(B) + list(C) + [D, umin, umax]
-    if _f32(ff) != 0.0:
+    if _f32(ff) != 0.0 or _f32(kv) != 0.0:
         values.append(ff)
+    if _f32(kv) != 0.0:
+        values.append(kv)
     crc = zlib.crc32(b"".join(struct.pack("<f", float(v)) for v in values)) & 0xFFFFFFFF
     return crc - (1 << 32) if crc >= (1 << 31) else crc
 
@@ -103,6 +111,7 @@ class StateSpaceController:
     umax: float
     crc: int
     ff: float = 0.0     # reference-rate feed-forward (output units per reference-rate unit)
+    kv: float = 0.0     # inner loop on the rate error (reference rate − estimated rate)
 
     @property
     def crc_f32(self) -> float:
@@ -120,11 +129,13 @@ def staged_names(prefix: str, n: int = MAX_ORDER) -> list[str]:
 def ssc_params(prefix: str, what: str, input_units: str, output_units: str,
                enable: Mapping[int, str], enable_default: int, bitmask: bool,
                out_limit: float, grd_err: float,
-               feedforward: tuple[str, str] | None = None) -> tuple[ParamSpec, ...]:
+               feedforward: tuple[str, str] | None = None,
+               rate_feedback: str | None = None) -> tuple[ParamSpec, ...]:
     """The parameter group of one slot under ``prefix`` (see the module docstring).
 
     ``feedforward``: (units, what the reference rate is) when the loop has a reference
-    rate to feed forward (adds ``FF``); None for a slot without one.
+    rate to feed forward (adds ``FF``); None for a slot without one. ``rate_feedback``:
+    what the rate error is, for a slot with an inner rate loop (adds ``KV``, same units).
     """
     entry = (-ENTRY_MAX, ENTRY_MAX)
     specs = [
@@ -159,10 +170,15 @@ def ssc_params(prefix: str, what: str, input_units: str, output_units: str,
         specs.append(ParamSpec("FF", 0.0, ff_units, entry, user="Advanced",
                                description=f"Staged feed-forward of the {rate} (2-DOF; 0 = feedback "
                                            "on the error only)"))
+    if rate_feedback is not None:
+        specs.append(ParamSpec("KV", 0.0, feedforward[0] if feedforward else "", (0.0, ENTRY_MAX),
+                               user="Advanced",
+                               description=f"Staged inner-loop gain on the {rate_feedback} "
+                                           "(cascade; 0 = none)"))
     specs += [
         ParamSpec("CRC", 0, "", type=ParamType.INT32,
                   description="CRC-32 of the staged set (ORDER, DT, A, B, C, D, UMIN, UMAX, FF "
-                              "unless 0, as float32)"),
+                              "unless FF and KV are 0, KV unless 0, as float32)"),
         ParamSpec("COMMIT", 0, "", type=ParamType.INT32,
                   description="Set to the staged set's CRC to switch it in (checked first)"),
         ParamSpec("ACTIVE", 0, "", type=ParamType.INT32,
@@ -190,7 +206,7 @@ def check_staged(values: Mapping[str, float], prefix: str, period: float,
             and 0 <= order_value <= MAX_ORDER):
         return None, f"{tag}: order {order_value:g} outside 0..{MAX_ORDER}"
     n = int(order_value)
-    scalars = ["DT", "D", "UMIN", "UMAX"] + (["FF"] if f"{prefix}FF" in values else [])
+    scalars = ["DT", "D", "UMIN", "UMAX"] + [s for s in ("FF", "KV") if f"{prefix}{s}" in values]
     for name in staged_names(prefix, n) + [prefix + s for s in scalars]:
         v = values[name]
         if not math.isfinite(v):
@@ -214,7 +230,10 @@ def check_staged(values: Mapping[str, float], prefix: str, period: float,
     C = tuple(values[f"{prefix}C{i}"] for i in range(n))
     D = values[f"{prefix}D"]
     ff = values.get(f"{prefix}FF", 0.0)
-    crc = param_crc(n, dt, A, B, C, D, umin, umax, ff)
+    kv = values.get(f"{prefix}KV", 0.0)
+    if kv < 0.0:
+        return None, f"{tag}: KV {kv:g} must be >= 0 (a negative rate loop destabilises)"
+    crc = param_crc(n, dt, A, B, C, D, umin, umax, ff, kv)
     stated = values[f"{prefix}CRC"]
     if _f32(crc) != _f32(stated):
         return None, f"{tag}: CRC mismatch (the staged values give {crc}, CRC is {stated:.0f})"
@@ -224,7 +243,7 @@ def check_staged(values: Mapping[str, float], prefix: str, period: float,
         radius = float(np.max(np.abs(np.linalg.eigvals(np.array(A, dtype=float)))))
         if not radius < 1.0:
             return None, f"{tag}: unstable controller (max |eig(A)| = {radius:.4g}, must be < 1)"
-    return StateSpaceController(n, dt, A, B, C, D, umin, umax, crc, ff), None
+    return StateSpaceController(n, dt, A, B, C, D, umin, umax, crc, ff, kv), None
 
 
 class StateSpaceLoop:
@@ -419,8 +438,9 @@ class StateSpaceSlot:
     def _values(self) -> dict[str, float]:
         p = self.prefix
         names = staged_names(p) + [p + s for s in ("ORDER", "DT", "D", "UMIN", "UMAX", "CRC")]
-        if p + "FF" in self.params:
-            names.append(p + "FF")
+        for optional in ("FF", "KV"):           # a slot's feed-forward and rate loop, if it has them
+            if p + optional in self.params:
+                names.append(p + optional)
         return {n: self.params.get(n) for n in names}
 
     def enabled(self, axis: str) -> bool:
@@ -511,7 +531,7 @@ class StateSpaceSlot:
 
     # -- running ----------------------------------------------------------
     def step(self, axis: str, error: float, current: float, dt: float, lo: float,
-             hi: float, reference_rate: float = 0.0) -> float | None:
+             hi: float, reference_rate: float = 0.0, rate: float = 0.0) -> float | None:
         """The controller's output for ``axis``, or None when the default loop must fly.
 
         Parameters
@@ -527,6 +547,9 @@ class StateSpaceSlot:
         reference_rate : float
             The rate of the loop's reference (plane: the shaped climb-rate demand, m/s),
             fed forward with the committed ``FF``.
+        rate : float
+            The vehicle's estimate of its output's rate (plane: climb rate, m/s), for the
+            committed ``KV``'s inner loop on ``reference_rate − rate``.
         """
         if dt > 0.0:
             self.period = dt
@@ -538,7 +561,8 @@ class StateSpaceSlot:
             loop = self.loops[axis] = StateSpaceLoop(self.active, self.period)
             loop.pending_output = current
             self._guards[axis] = _Guard()
-        feedforward = self.active.ff * reference_rate
+        # static terms outside the state: the bumpless start accounts for both
+        feedforward = self.active.ff * reference_rate + self.active.kv * (reference_rate - rate)
         start = loop.pending_output
         if start is not None:
             loop.initialise(error, start, feedforward)
@@ -557,7 +581,7 @@ class StateSpaceSlot:
         if fallback is None:
             return None
         # the fallback starts from the output just flown (bumpless)
-        return self.step(axis, error, u, 0.0, lo, hi, reference_rate)
+        return self.step(axis, error, u, 0.0, lo, hi, reference_rate, rate)
 
 
 class HeightReference:

@@ -1,5 +1,6 @@
 """The on-board state-space controller slot: exact dynamics, hand-overs, commits, guard,
-and the plane's reference climb-rate feed-forward ``SSC_FF`` (2-DOF)."""
+and the plane's reference climb-rate feed-forward ``SSC_FF`` (2-DOF) and inner climb-rate
+loop ``SSC_KV`` (cascade)."""
 
 import math
 import re
@@ -34,7 +35,7 @@ def f32(x):
     return np.asarray(x, dtype=np.float32).astype(float)
 
 
-def values_for(A, B, C, D, umin, umax, dt=DT, prefix="SSC_", ff=None):
+def values_for(A, B, C, D, umin, umax, dt=DT, prefix="SSC_", ff=None, kv=None):
     """The parameter set a ground station writes (float32 values, CRC, no COMMIT)."""
     A, B, C, D = f32(A), f32(B).ravel(), f32(C).ravel(), float(f32(D).ravel()[0])
     n = A.shape[0]
@@ -47,7 +48,9 @@ def values_for(A, B, C, D, umin, umax, dt=DT, prefix="SSC_", ff=None):
                  f"{prefix}UMAX": umax})
     if ff is not None:
         vals[f"{prefix}FF"] = ff = float(f32(ff))
-    vals[f"{prefix}CRC"] = param_crc(n, dt, A.tolist(), B, C, D, umin, umax, ff or 0.0)
+    if kv is not None:
+        vals[f"{prefix}KV"] = kv = float(f32(kv))
+    vals[f"{prefix}CRC"] = param_crc(n, dt, A.tolist(), B, C, D, umin, umax, ff or 0.0, kv or 0.0)
     return vals
 
 
@@ -382,3 +385,44 @@ def test_feed_forward_adds_the_climb_rate_term_bumplessly_and_within_the_limits(
     assert outs[0] == outs[-1] == 0.5 and plane.slot.loops["altitude"].saturated
     back = plane.slot.step("altitude", 0.0, 0.0, DT, -1.0, 1.0, reference_rate=0.0)
     assert back == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.timeout(30)
+def test_rate_loop_is_in_the_checksum_and_flies_bumplessly_on_the_climb_rate_error():
+    import control as ct
+
+    from gcs.synth.export import controller_params
+
+    A, B, C, D = stable_matrices()
+    plain, two = values_for(A, B, C, D, -0.5, 0.5), values_for(A, B, C, D, -0.5, 0.5, ff=0.02)
+    # KV = 0 keeps every earlier checksum; FF = x, KV = 0 and FF = 0, KV = x differ
+    assert values_for(A, B, C, D, -0.5, 0.5, ff=0.02, kv=0.0)["SSC_CRC"] == two["SSC_CRC"]
+    casc = values_for(A, B, C, D, -0.5, 0.5, ff=0.02, kv=0.044)
+    swapped = values_for(A, B, C, D, -0.5, 0.5, ff=0.0, kv=0.02)
+    assert len({plain["SSC_CRC"], two["SSC_CRC"], casc["SSC_CRC"], swapped["SSC_CRC"]}) == 4
+    exported = controller_params(ct.ss(A, B, C, D, DT), -0.5, 0.5, ff=0.02, kv=0.044)
+    assert exported["SSC_CRC"] == casc["SSC_CRC"] and exported["SSC_KV"] == casc["SSC_KV"]
+    assert "SSC_KV" not in controller_params(ct.ss(A, B, C, D, DT), -0.5, 0.5, ff=0.02)
+    assert "SSH_KV" not in ParamStore(flight_param_groups("heli"))
+    plane = Plane()
+    plane.upload(two)
+    first = plane.slot.active
+    plane.store.set("SSC_KV", casc["SSC_KV"], persist=False)     # staged alone: nothing changes
+    assert plane.slot.active is first and first.kv == 0.0
+    plane.upload(casc)
+    ff, kv = plane.slot.active.ff, plane.slot.active.kv
+    assert kv == pytest.approx(0.044, rel=1e-6) and plane.slot.previous is first
+    rng = np.random.default_rng(6)
+    e = np.concatenate([[0.0], 0.1 * rng.normal(size=300)])
+    v = 3.0 * np.sin(np.arange(e.size) * 0.02)
+    climb = v + rng.normal(0.0, 0.5, e.size)
+    # engaged at rest flying exactly the static terms: the state starts at zero
+    start = ff * v[0] + kv * (v[0] - climb[0])
+    u = [plane.slot.step("altitude", x, start, DT, -1.0, 1.0, reference_rate=r, rate=c)
+         for x, r, c in zip(e, v, climb)]
+    _, y, _ = signal.dlsim((f32(A), f32(B), f32(C), f32(D), DT), e)
+    np.testing.assert_allclose(u, y.ravel() + ff * v + kv * (v - climb), rtol=1e-9, atol=1e-12)
+    # a hand-over while the climb rate lags the reference: the first output is what flew
+    plane.slot.disengage()
+    assert plane.slot.step("altitude", 1.5, 0.123, DT, -1.0, 1.0, reference_rate=4.5,
+                           rate=-2.0) == pytest.approx(0.123, abs=1e-9)

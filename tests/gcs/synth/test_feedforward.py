@@ -110,3 +110,54 @@ def test_gate_checks_the_2dof_law_and_gives_the_nonlinear_hook_the_gain():
     assert rep["peak_control"].passed and not rep["ff_peak_control"].passed and not rep.passed
     with pytest.raises(SynthesisError, match="needs G_R"):
         verify_design(P0, K, GateSpec(kappa=0.3, hbar=20.0, feedforward=F))
+
+
+# ------------------------------------------------------------------ the cascade (SSC_KV)
+def test_rate_loop_gain_follows_its_rule_and_the_weight_carries_over():
+    from gcs.synth.cascade import inner_plant, inner_sensitivity, inner_weight, rate_loop_gain
+
+    P0 = plant(EPS)
+    W2hat = ct.tf([6.78, 13.1], [1.0, 40.9])          # the identified weight's shape
+    rl = rate_loop_gain(P0, W2hat, integrator=EPS)
+    # the attitude-loop pole binds: crossover at |p|, phase margin and ‖W2hat T_in‖ with room
+    assert rl.binding == "bandwidth" and rl.bandwidth == pytest.approx(P, rel=1e-9)
+    assert rl.crossover == pytest.approx(P, rel=1e-3) and rl.phase_margin >= 60 and rl.robust <= 0.5
+    # |KV jω P0(jω)| = 1 at ω = p
+    assert rl.kv * abs(complex(ct.evalfr(P0, 1j * P))) * P == pytest.approx(1.0, rel=1e-3)
+    # a tighter robustness demand gives a smaller gain, the rule named
+    tight = rate_loop_gain(P0, W2hat, integrator=EPS, robust_max=0.1)
+    assert tight.kv < rl.kv and tight.binding == "robust stability"
+    Pin, S = inner_plant(P0, rl.kv), inner_sensitivity(P0, rl.kv)
+    w = np.geomspace(1e-3, 1e2, 50)
+    np.testing.assert_allclose(np.abs([complex(ct.evalfr(Pin, 1j * x)) for x in w]),
+                               np.abs([complex(ct.evalfr(P0 * S, 1j * x)) for x in w]), rtol=1e-9)
+    # the velocity gain of P_in is g / (1 + KV g): the feed-forward on P_in is 1/g + KV
+    slow = float(np.min(np.abs(ct.poles(Pin))))
+    assert rate_feedforward(Pin, integrator=slow) == pytest.approx(1 / G + rl.kv, rel=2e-2)
+    W = inner_weight(W2hat, P0, rl.kv)
+    np.testing.assert_allclose([abs(complex(ct.evalfr(W, 1j * x))) for x in w],
+                               [abs(complex(ct.evalfr(W2hat * S, 1j * x))) for x in w], rtol=1e-6)
+    with pytest.raises(SynthesisError, match="strictly proper"):
+        rate_loop_gain(ct.tf([1.0, 0.0], [1.0, 1.0]))
+    with pytest.raises(SynthesisError, match="KV must be finite"):
+        inner_plant(P0, -1.0)
+
+
+def test_the_gate_judges_the_whole_cascade_law():
+    from gcs.synth.cascade import inner_plant, rate_loop_gain
+
+    P0 = plant(EPS)
+    kv = rate_loop_gain(P0, integrator=EPS).kv
+    K = ct.tf([0.02, 0.002], [1.0, 0.001])
+    base = dict(dt=0.01, G_R=G_R, kappa=0.26, hbar=20.0, delta=10.0, W2hat=ct.tf([0.3], [1.0]))
+    outer = verify_design(inner_plant(P0, kv), K, GateSpec(**base))
+    whole = verify_design(P0, K, GateSpec(rate_feedback=kv, **base))
+    # the same closed loop (stable, same poles), but the margins are at the plant input,
+    # and the step's control includes the rate loop's reference term KV·ṙ at the plant input
+    assert whole["stable"].value == pytest.approx(outer["stable"].value, rel=1e-6)
+    assert whole["phase_margin"].value != pytest.approx(outer["phase_margin"].value, rel=1e-3)
+    t = np.linspace(0, 60, 6001)
+    u_in, _e = reference_step(inner_plant(P0, kv), K, G_R, 20.0, t)
+    assert whole["peak_control"].value != pytest.approx(float(np.max(np.abs(u_in))), rel=1e-3)
+    with pytest.raises(SynthesisError, match="rate_feedback needs G_R"):
+        verify_design(P0, K, GateSpec(rate_feedback=kv, dt=0.01))

@@ -78,13 +78,18 @@ def test_batch_flies_the_emulators_aircraft(capsys):
     from gcs.synth.export import controller_params
 
     pd = read_design()
-    (robust, robust2, *_), _ = paper_controllers()
+    from gcs.verify.design import CASCADE_FILE
+
+    pc = read_design(packaged=CASCADE_FILE)
+    (robust, robust2, cascade, *_), _ = paper_controllers()
     params = controller_params(pd.discrete(), -pd.kappa, pd.kappa)
     params2 = controller_params(pd.discrete(), -pd.kappa, pd.kappa, ff=pd.K_FF)
+    params3 = controller_params(pc.discrete(), -pc.kappa, pc.kappa, ff=pc.K_FF, kv=pc.K_KV)
     assert "SSC_FF" not in params and params2["SSC_FF"] == robust2.ff > 0.0
+    assert "SSC_KV" not in params2 and params3["SSC_KV"] == cascade.kv > 0.0
     results = {}
     for name, ctrl, p in (("default (TECS)", DefaultLoop(), None), ("robust via SSC_*", robust, params),
-                          ("2-DOF via SSC_*", robust2, params2)):
+                          ("2-DOF via SSC_*", robust2, params2), ("cascade via SSC_*", cascade, params3)):
         results[name] = (_batch_figures(ctrl), _emulator_figures(p))
     with capsys.disabled():
         for name, (b, e) in results.items():
@@ -97,7 +102,7 @@ def test_batch_flies_the_emulators_aircraft(capsys):
         assert b["rms_error"] == pytest.approx(e["rms_error"], rel=0.15, abs=0.05), name
         assert b["max_elevator"] == pytest.approx(e["max_elevator"], rel=0.15, abs=0.02), name
     # and the controllers differ by more than the batch/emulator difference
-    (bt, et), (br, er), (b2, e2) = results.values()
+    (bt, et), (br, er), (b2, e2), _cascade = results.values()
     assert abs(bt["rms_error"] - br["rms_error"]) > abs(bt["rms_error"] - et["rms_error"])
     assert abs(br["rms_error"] - b2["rms_error"]) > max(abs(br["rms_error"] - er["rms_error"]),
                                                         abs(b2["rms_error"] - e2["rms_error"]))
@@ -113,8 +118,8 @@ def test_a_run_is_the_same_alone_or_in_any_batch():
     setup = dataclasses.replace(built.setup, duration=6.0)
     mc = dataclasses.replace(s.monte_carlo, gust_start=(1.0, 3.0))
     s = dataclasses.replace(s, monte_carlo=mc)
-    (robust, robust2, _preview, _tuned, kalman), _ = paper_controllers()
-    for ctrl in (robust, robust2, kalman, DefaultLoop()):
+    (robust, robust2, cascade, _preview, _tuned, kalman), _ = paper_controllers()
+    for ctrl in (robust, robust2, cascade, kalman, DefaultLoop()):
         together = simulate(setup, ctrl, draws(s, range(5))).figures
         apart = [simulate(setup, ctrl, draws(s, [i])).figures for i in (3, 0)]
         reordered = simulate(setup, ctrl, draws(s, [4, 2, 1])).figures

@@ -9,7 +9,7 @@ import pytest
 from gcs.verify.batchsim import simulate
 from gcs.verify.build import build_setup, draws
 from gcs.verify.controllers import check_controller
-from gcs.verify.design import height_rate_model, integrator_model, paper_controllers, read_design
+from gcs.verify.design import CASCADE_FILE, height_rate_model, integrator_model, paper_controllers, read_design
 from gcs.verify.errors import ControllerMismatch, VerifyError
 from gcs.verify.scenario import load_scenario
 
@@ -38,6 +38,10 @@ def test_the_cached_designs_fit(controllers):
     # the 2-DOF law: the same feedback plus the design's climb-rate feed-forward
     assert robust.ff == 0.0 and robust2.ff == pytest.approx(read_design().K_FF, rel=1e-6)
     assert np.array_equal(robust.A, robust2.A) and robust2.D == robust.D
+    # the cascade: its own design on the inner-loop-closed plant, with SSC_KV and SSC_FF
+    cascade = controllers[2]
+    assert cascade.kv > 0 and cascade.kv == pytest.approx(read_design(packaged=CASCADE_FILE).K_KV, rel=1e-6)
+    assert cascade.ff > 0 and cascade.order <= 9
 
 
 @pytest.mark.parametrize("change, words", [
@@ -65,6 +69,9 @@ def test_robust_dimension_stability_and_plant_mismatches(controllers):
         (dataclasses.replace(c, A=1.01 * np.eye(n)), "unstable controller"),
         (dataclasses.replace(c, A=np.full((n, n), np.nan)), "finite"),
         (dataclasses.replace(controllers[1], ff=math.inf), "feed-forward gain inf must be finite"),
+        (dataclasses.replace(controllers[2], kv=-0.1), "climb-rate gain -0.1 must be finite and >= 0"),
+        # an inner gain far beyond the rule: the 100 Hz climb-rate loop itself is unstable
+        (dataclasses.replace(controllers[2], kv=50.0), "does not stabilise"),
         # the sign flipped: the controller no longer stabilises the plant it was designed for
         (dataclasses.replace(c, C=-np.asarray(c.C), D=-c.D), "does not stabilise the plant"),
     ]:
@@ -73,14 +80,14 @@ def test_robust_dimension_stability_and_plant_mismatches(controllers):
 
 
 def test_preview_mismatches(controllers):
-    p = controllers[2]
+    p = controllers[3]
     with pytest.raises(ControllerMismatch, match="must equal the 0.01 s control period"):
         _check(dataclasses.replace(p, dt=0.02))
     with pytest.raises(ControllerMismatch, match="K1 must be"):
         _check(dataclasses.replace(p, K1=np.ones((1, 3))))
     with pytest.raises(ControllerMismatch, match="K2 has"):
         _check(dataclasses.replace(p, K2=np.ones(5)))
-    k = controllers[4]
+    k = controllers[5]
     with pytest.raises(ControllerMismatch, match="observer gain"):
         _check(dataclasses.replace(k, L=np.ones(2)))
 

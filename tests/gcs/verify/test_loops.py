@@ -125,8 +125,10 @@ def test_tecs_matches_the_emulators_tecs(store, follow):
                 assert batch.hgt_ref[i] == pytest.approx(out.height_demand, abs=1e-10)
 
 
-def test_the_batch_state_space_law_is_the_slots_with_the_feed_forward(store):
-    """The 2-DOF ``SSC_*`` law, batch vs on-board slot, on the same errors and climb-rate references.
+@pytest.mark.parametrize("law", ["2dof", "cascade"])
+def test_the_batch_state_space_law_is_the_slots_with_the_feed_forward(store, law):
+    """The 2-DOF ``SSC_*`` law (and the cascade's, with ``SSC_KV`` on the climb-rate error),
+    batch vs on-board slot, on the same errors, climb-rate references and climb rates.
 
     The design's set (feedback and ``SSC_FF``) is committed into the plane's slot as a
     ground station writes it; every vehicle of the batch gets its own sequence, with the
@@ -138,8 +140,11 @@ def test_the_batch_state_space_law_is_the_slots_with_the_feed_forward(store):
     from gcs.verify.design import paper_controllers, read_design
     from gcs.verify.reference import Reference
 
-    pd = read_design()
-    robust2 = paper_controllers()[0][1]
+    from gcs.verify.design import CASCADE_FILE
+
+    pd = read_design(packaged=CASCADE_FILE) if law == "cascade" else read_design()
+    robust2 = paper_controllers()[0][2 if law == "cascade" else 1]
+    assert (robust2.kv > 0) == (law == "cascade")
     loops = PlaneLoopParams()
     lo, hi = math.radians(loops.tecs.pitch_min), math.radians(loops.tecs.pitch_max)
     rng = np.random.default_rng(7)
@@ -151,24 +156,27 @@ def test_the_batch_state_space_law_is_the_slots_with_the_feed_forward(store):
     flat = np.zeros(steps + 2)
     runtime = robust2.runtime(N, loops, Reference("time", 0.0, DT, flat, flat), DT, trim, np.full(N, 0.6))
     f = _flight(9)
-    runtime.start(_sig(f, 0), flat[:N], trim, np.full(N, 0.6), errors[0], rates[0])
+    climbs = np.cumsum(rng.normal(0, 0.1, (steps, N)), axis=0)   # m/s, unlike the reference's rate
+    runtime.start(dict(_sig(f, 0), climb=climbs[0]), flat[:N], trim, np.full(N, 0.6), errors[0], rates[0])
     slots = []
     for _ in range(N):
         own = ParamStore(flight_param_groups("plane"))
         own.set("SSC_GRD_TIME", 0.0, persist=False)   # open loop: the guard (not the law) would revert
-        params = controller_params(pd.discrete(), -pd.kappa, pd.kappa, ff=pd.K_FF)
+        params = controller_params(pd.discrete(), -pd.kappa, pd.kappa, ff=pd.K_FF,
+                                   kv=pd.K_KV if law == "cascade" else None)
         for name, value in params.items():
             own.set(name, value, persist=False)
         own.set("SSC_COMMIT", params["SSC_CRC"], persist=False)
         slot = StateSpaceSlot(own, "SSC_", ("altitude",))
-        assert slot.active is not None and slot.active.ff == robust2.ff
+        assert slot.active is not None and (slot.active.ff, slot.active.kv) == (robust2.ff, robust2.kv)
         slots.append(slot)
     low = np.zeros(N, bool)
     high = np.zeros(N, bool)
     for k in range(steps):
-        u = runtime.pitch(k, errors[k], rates[k])
+        u = runtime.pitch(k, errors[k], rates[k], climbs[k])
         for i, slot in enumerate(slots):
-            ref = slot.step("altitude", errors[k, i], trim[i], DT, lo, hi, reference_rate=rates[k, i])
+            ref = slot.step("altitude", errors[k, i], trim[i], DT, lo, hi, reference_rate=rates[k, i],
+                            rate=climbs[k, i])
             assert u[i] == pytest.approx(ref, abs=1e-9), (k, i)
         if k == 0:
             np.testing.assert_allclose(u, trim, atol=1e-9)      # bumpless, feed-forward included

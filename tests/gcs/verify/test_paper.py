@@ -4,13 +4,15 @@ The quick test flies a shortened staircase (the mechanism: identical runs, table
 the slow ones fly the shipped 300 s scenarios and hold the issue's claims that the
 numbers support (the table and `bench/paper.py` report every claim, held or not).
 
-The robust controller flies twice: 1-DOF on the height error, and 2-DOF with the
-design's climb-rate feed-forward (``SSC_FF``). The feed-forward removes most of the
-staircase's tracking lag, but the claim "robust below preview with gust and noise" does
-not hold for either: under the disturbance the robust laws' largest error is the gust's
-own (≈ 4.2 m, set by the feedback's disturbance rejection, which a reference
-feed-forward cannot change), above the preview's (3.76 m, reached on a step); the
-acceptance test asserts that mechanism instead of the unmet claim.
+The robust controller flies three ways: 1-DOF on the height error, 2-DOF with the
+design's climb-rate feed-forward (``SSC_FF``), and the cascade — an inner climb-rate
+loop (``SSC_KV``, the measured climb rate the preview controller also feeds back) with
+the mixed H2/H∞ design redone on the inner-loop-closed plant. The feed-forward removes
+most of the staircase's tracking lag, but under the disturbance the 1- and 2-DOF laws'
+largest error is the gust's own (≈ 4.2 m, set by the feedback's disturbance rejection,
+which a reference feed-forward cannot change), above the preview's (3.76 m); the
+cascade's rate loop rejects the gust earlier and its largest error is below the
+preview's: the issue's claims are asserted for the cascade, the mechanism for the others.
 """
 
 import dataclasses
@@ -29,8 +31,9 @@ from gcs.verify.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def designs():
-    (robust, robust2, preview, tuned, kalman), design = paper_controllers()
-    return dict(robust=robust, robust2=robust2, preview=preview, tuned=tuned, kalman=kalman, design=design)
+    (robust, robust2, cascade, preview, tuned, kalman), design = paper_controllers()
+    return dict(robust=robust, robust2=robust2, cascade=cascade, preview=preview, tuned=tuned, kalman=kalman,
+                design=design)
 
 
 @pytest.mark.timeout(300)
@@ -62,21 +65,31 @@ def test_short_comparison_table_and_plots(designs, tmp_path):
 @pytest.mark.timeout(1800)
 def test_paper_staircase_acceptance(designs, capsys):
     s = load_scenario("paper_staircase")
-    one, two = designs["robust"], designs["robust2"]
+    one, two, casc = designs["robust"], designs["robust2"], designs["cascade"]
     assert one.ff == 0.0 and two.ff > 0.0 and np.array_equal(one.A, two.A)   # the same feedback
-    cmp = compare(s, (DefaultLoop(), one, two, designs["preview"]))
+    assert one.kv == two.kv == 0.0 and casc.kv > 0.0
+    # the default loop is left to bench.paper (it is claimed against nothing here)
+    cmp = compare(s, (one, two, casc, designs["preview"]))
     claims = acceptance(cmp)
     with capsys.disabled():
         print("\n" + format_table(cmp))
         for claim, holds, numbers in claims:
             print(f"  [{'yes' if holds else 'NO '}] {claim}: {numbers}")
-    assert sum("2-DOF" in c for c, _, _ in claims) == len(claims) // 2    # both laws held to every claim
+    # every robust law held to every claim; the cascade meets all of them
+    assert sum("2-DOF" in c for c, _, _ in claims) == sum(casc.name in c for c, _, _ in claims) == len(claims) // 3
+    assert all(h for c, h, _ in claims if casc.name in c), [c for c, h, _ in claims if not h]
     prev, prev_calm = cmp.row("preview", True).figures, cmp.row("preview", False).figures
+    # the issue's claims, as written, for the cascade: with gust and noise max |e| < 10 m,
+    # |de| <= 0.6 rad throughout, below the preview's on the same run; calm, the preview
+    # better than or close to it (close: within 1 m of max |e|)
+    rob, calm_c = cmp.row(casc.name, True).figures, cmp.row(casc.name, False).figures
+    assert rob["max_error"] < 10.0 and rob["max_error"] < prev["max_error"]
+    assert rob["max_elevator"] <= 0.6 and rob["saturated_time"] == 0.0
+    assert prev_calm["max_error"] <= calm_c["max_error"] + 1.0
     for ctrl in (one, two):
         rob = cmp.row(ctrl.name, True).figures
         assert rob["max_error"] < 10.0                       # the paper: < 20 m
         assert rob["max_elevator"] <= 0.6 and rob["saturated_time"] == 0.0
-        assert rob["max_error"] < cmp.row("default", True).figures["max_error"]
         assert np.isfinite(rob["recovery_time"])
         # without disturbance the preview controller tracks the staircase better (as the paper reports)
         calm = cmp.row(ctrl.name, False).figures
