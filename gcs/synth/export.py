@@ -1,4 +1,6 @@
-"""Export of verified controllers as ArduPilot-style ``.param`` files (``NAME,VALUE`` lines).
+"""Export of verified controllers as ArduPilot-style ``.param`` files (``NAME,VALUE`` lines,
+which MAVProxy's ``param load`` and Mission Planner read), or, for a ``.params`` path, in
+QGC's five-column style with the slot's parameter types (QGC's loader checks them).
 
 State-space controller (discrete, order n ≤ 9), prefix ``SSC`` by default:
 
@@ -36,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 import control as ct
+
+from gcs.files.param_file import format_param_text, style_for_path
 
 from .errors import SynthesisError
 
@@ -112,25 +116,37 @@ def controller_params(Kd, umin, umax, prefix="SSC", ff=None, kv=None):
     return params
 
 
-def _text(value):
-    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-        return str(int(value))
-    f32 = _f32(value)
-    if not math.isfinite(f32):
-        raise SynthesisError(f"value {value!r} does not fit a float32 parameter")
-    for digits in range(1, 10):   # shortest text that reads back to the same float32
-        text = f"{f32:.{digits}g}"
-        if _f32(float(text)) == f32:
-            return text
-    return repr(f32)
+# MAV_PARAM_TYPE of the integer entries, as the vehicle declares them (QGC's TYPE column)
+_INT8_SUFFIXES = ("_ENABLE", "_ORDER")
+_INT8, _INT32 = 2, 6
 
 
-def format_params(params):
-    """``NAME,VALUE`` lines in insertion order."""
-    for name in params:
+def _checked(params):
+    """``params`` with plain int/float values; refuses bad names and non-float32 values."""
+    checked = {}
+    for name, value in params.items():
         if not _NAME.match(name):
             raise SynthesisError(f"bad parameter name {name!r} (A-Z, 0-9, _, <= 16 chars)")
-    return "".join(f"{name},{_text(v)}\n" for name, v in params.items())
+        if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            checked[name] = int(value)
+        elif not math.isfinite(_f32(value)):
+            raise SynthesisError(f"{name}: value {value!r} does not fit a float32 parameter")
+        else:
+            checked[name] = float(value)
+    return checked
+
+
+def format_params(params, style="missionplanner"):
+    """File text in insertion order: ``NAME,VALUE`` lines, or ``style="qgc"``."""
+    values = _checked(params)
+    types = {name: (_INT8 if name.endswith(_INT8_SUFFIXES) else _INT32)
+             for name, v in values.items() if isinstance(v, int)}
+    return format_param_text(values, style, sort=False, types=types)
+
+
+def _write(path, params):
+    style = "qgc" if style_for_path(path) == "qgc" else "missionplanner"
+    Path(path).write_text(format_params(params, style), encoding="utf-8")
 
 
 def _refuse_unless_passed(report):
@@ -152,8 +168,7 @@ def export_controller(path, Kd, report, umin, umax, prefix="SSC", ff=None, kv=No
     """
     _refuse_unless_passed(report)
     params = controller_params(Kd, umin, umax, prefix, ff, kv)
-    text = format_params(params)
-    Path(path).write_text(text, encoding="utf-8")
+    _write(path, params)
     return params
 
 
@@ -166,6 +181,5 @@ def export_pid(path, gains, report=None, require_report=True):
     for name, v in gains.items():
         if not np.isfinite(v):
             raise SynthesisError(f"gain {name} is not finite")
-    text = format_params(dict(gains))
-    Path(path).write_text(text, encoding="utf-8")
+    _write(path, dict(gains))
     return dict(gains)

@@ -327,6 +327,11 @@ def test_exported_file_loads_in_mavproxys_parameter_loader_identically(tmp_path,
     assert list(theirs) == list(ours) and "SSC_FF" in theirs
     for name, value in ours.items():
         assert theirs[name] == float(value), name                # identical, not merely close
-    # QGC's own format (tab-separated SYSID COMPID NAME VALUE TYPE) of the same values reads back alike
-    qgc = "".join(f"1\t1\t{n}\t{v}\t{6 if isinstance(v, int) else 9}\n" for n, v in ours.items())
-    assert parse_param_text(qgc) == ours
+    # a .params path gets QGC's own style: five tab-separated columns, the slot's types
+    qgc = tmp_path / "alt.params"
+    assert command.run(_parse([str(model), "--method", "hinf", *ALT, "--out", str(qgc)])) == 0
+    rows = {r[2]: r for r in (line.split("\t") for line in qgc.read_text().splitlines()
+                              if not line.startswith("#"))}
+    assert list(rows) == list(ours) and all(len(r) == 5 for r in rows.values())
+    assert rows["SSC_ORDER"][4] == "2" and rows["SSC_CRC"][4] == "6" and rows["SSC_A00"][4] == "9"
+    assert parse_param_text(qgc.read_text()) == ours
