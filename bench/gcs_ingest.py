@@ -13,9 +13,13 @@ over UDP) is fed, in the same run, to
 Socket reads are left out of every row (they cost the same whichever parser follows).
 The capture is synthesised with pymavlink in the autopilot's telemetry mix (default),
 read from a ``.tlog`` (``--capture``), or recorded from a real ``autopilot`` process
-(``--record S``). Prints a table, then one JSON line.
+(``--record S``). A capture shorter than ``--min-messages`` is fed several times over,
+so every path is timed over enough messages for a rate (a few seconds of a real
+vehicle are a few thousand, tens of milliseconds of parsing). Prints a table, then one
+JSON line.
 
-    python -m bench.gcs_ingest [--seconds 600] [--repeat 5] [--capture F.tlog | --record 5]
+    python -m bench.gcs_ingest [--seconds 600] [--repeat 5] [--min-messages 30000]
+                               [--capture F.tlog | --record 5]
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import time
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-__all__ = ["main", "synthesise", "record", "read_capture", "measure"]
+__all__ = ["main", "synthesise", "record", "read_capture", "replayed", "measure"]
 
 # per simulated second, as the autopilot streams at 4 Hz (ArduPilot's stream groups)
 _STREAM_RATE = 4
@@ -113,6 +117,14 @@ def record(seconds, frame="heli", speedup=10.0):
         proc.wait(15)
         sock.close()
     return out
+
+
+def replayed(datagrams, minimum):
+    """`datagrams` repeated end to end until there are at least `minimum`; (list, times)."""
+    if not datagrams:
+        return [], 0
+    times = max(1, math.ceil(minimum / len(datagrams)))
+    return list(datagrams) * times, times
 
 
 class _NullTransport:
@@ -198,6 +210,8 @@ def main(argv=None):
     parser.add_argument("--seconds", type=float, default=600.0,
                         help="simulated seconds of telemetry to synthesise (default 600)")
     parser.add_argument("--repeat", type=int, default=5, help="runs per path; the best counts")
+    parser.add_argument("--min-messages", type=int, default=30000, metavar="N",
+                        help="feed a shorter capture several times over (default 30000)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--capture", metavar="TLOG", help="use the packets of this .tlog")
     source.add_argument("--record", type=float, metavar="S",
@@ -210,12 +224,15 @@ def main(argv=None):
         datagrams, what = record(args.record), f"autopilot heli x10, {args.record:g} s wall"
     else:
         datagrams, what = synthesise(args.seconds), f"synthesised, {args.seconds:g} s at 4 Hz streams"
+    captured = len(datagrams)
+    datagrams, replays = replayed(datagrams, args.min_messages)
     size = sum(len(d) for d in datagrams)
     results = measure(datagrams, args.repeat)
 
     base_n, base_t, _ = results["pymavlink parse_buffer"]
     base_rate = base_n / base_t
-    print(f"capture: {what}: {len(datagrams):,} datagrams, {size:,} bytes")
+    print(f"capture: {what}: {captured:,} datagrams, fed {replays} time(s): {len(datagrams):,} "
+          f"datagrams, {size:,} bytes")
     print(f"{'path':28s} {'messages':>10s} {'seconds':>9s} {'msgs/s':>12s} {'× pymavlink':>12s}")
     for name, (n, t, _) in results.items():
         print(f"{name:28s} {n:10,d} {t:9.3f} {n / t:12,.0f} {n / t / base_rate:12.2f}")
@@ -226,8 +243,9 @@ def main(argv=None):
           f"or sent ({checks['sent']} requests sent by the vehicle proxy), vehicle state "
           f"updated: {'yes' if ok else 'NO'}")
     result = {
-        "bench": "gcs_ingest", "source": what, "datagrams": len(datagrams), "bytes": size,
-        "messages": full_n, "repeat": args.repeat,
+        "bench": "gcs_ingest", "baseline": "pymavlink MAVLink.parse_buffer, same datagrams",
+        "source": what, "captured_datagrams": captured, "replays": replays,
+        "datagrams": len(datagrams), "bytes": size, "messages": full_n, "repeat": args.repeat,
         "pymavlink_msgs_per_s": round(base_rate),
         "gcs_framer_msgs_per_s": round(results["gcs framer only"][0] / results["gcs framer only"][1]),
         "gcs_full_msgs_per_s": round(full_n / full_t),
@@ -235,7 +253,8 @@ def main(argv=None):
         "ratio_framer_to_pymavlink": round(
             results["gcs framer only"][0] / results["gcs framer only"][1] / base_rate, 3),
         "checks_ok": ok, "tlog_bytes": checks["tlog_bytes"],
-        "python": platform.python_version(), "machine": platform.machine(),
+        "python": platform.python_version(), "machine": f"{platform.machine()} {os.cpu_count()} cores",
+        "load_1min": round(os.getloadavg()[0], 2), "date": time.strftime("%Y-%m-%d"),
     }
     print(json.dumps(result))
     return 0 if ok else 1

@@ -40,13 +40,14 @@ class TlogWriter:
     path : str or Path
         The file, or a directory to create a session-named file in.
     clock : callable
-        Wall-clock time source, s since the epoch.
+        Wall-clock time source, s since the epoch: the records' timestamps and, for a
+        directory, the session file's name (local time).
     """
 
     def __init__(self, path, clock=time.time):
         path = Path(path)
         if path.is_dir():
-            path = session_tlog_path(path)
+            path = session_tlog_path(path, datetime.datetime.fromtimestamp(clock()))
         self.path = path
         self._clock = clock
         self._file = open(path, "ab")

@@ -11,7 +11,10 @@ On a lossy, jittery link (tested against the vehicle's server in simulated time,
 tests/system/gcs/test_mission_protocol_lossy.py) the upload takes stale requests
 (delayed or duplicated) for what they are, ignores ArduPilot's INVALID_SEQUENCE ACK to
 an item that arrived out of order (the vehicle carries on) and does not spend its
-retries on the vehicle's own repeated requests.
+retries on the vehicle's own repeated requests. Both transfers repeat at the measured
+round-trip timeout before backing off, the second and later repeats in two copies
+(`REPEAT_COPIES`, `STEADY_REPEATS`): through a 30 % lossy relay a real-time vehicle
+takes a 100-item upload in about 4.6 s instead of 7.5 (tests/system/gcs/test_lossy_relay.py).
 """
 
 import asyncio
@@ -29,6 +32,21 @@ __all__ = [
     "MissionProtocolError", "MissionUpload", "MissionDownload", "MissionClear",
     "MissionClient", "item_to_message", "item_from_message",
 ]
+
+
+# Copies sent of the second and later repeats of an item or request: two get through
+# 30 % loss 91 % of the time (one 70 %), and the receiver takes duplicates as such. The
+# first repeat is one copy: it is often spurious (the answer was only slow), and on a
+# line short of bandwidth (a 57600 baud radio) every extra copy costs.
+REPEAT_COPIES = 2
+# Repeats sent one round-trip timeout apart before backing off: a round lost to random
+# loss says nothing about the round trip, and on a real-time vehicle (answering at its
+# 50 Hz MAVLink poll) each backed-off wait leaves the link idle for many round trips.
+STEADY_REPEATS = 3
+# ... but never sooner than this many smoothed round trips: the vehicle's poll spreads
+# the round trips over a period, and an estimate whose variation has collapsed (similar
+# samples) would put the timeout inside that spread and repeat spuriously.
+STEADY_FLOOR = 1.5
 
 
 class MissionResult(enum.IntEnum):
@@ -206,9 +224,14 @@ class MissionUpload(Operation):
                     else f"no request after item {self._last_seq}")
             self.fail(MissionTimeout(f"mission upload: {what} ({self._timer.attempts + 1} tries)"))
         else:
-            # the vehicle may not have heard the item: repeat it
-            self._send_item(self._last_seq, self._last_int)
-            self.deadline = self._timer.sent(now, first=False)
+            # No request for the next item: the vehicle did not hear this one, or its
+            # request was lost. Repeat the item (from the second repeat twice, see
+            # REPEAT_COPIES: a vehicle that already holds it answers a copy only once
+            # copies outnumber its own requests for it, taking the rest for answers to
+            # those, so one copy at a time can pass unanswered).
+            for _ in range(_copies(self._timer)):
+                self._send_item(self._last_seq, self._last_int)
+            self.deadline = _repeated(self._timer, now)
 
     def link_resumed(self, now):
         """After a link cut: the vehicle has likely cancelled the upload it was driving
@@ -363,13 +386,15 @@ class MissionDownload(Operation):
             self._request_item(now, first=False)
 
     def _request_list(self, now, first):
-        self._send(mavlink.MAVLink_mission_request_list_message(*self._target, self.mission_type))
-        self.deadline = self._timer.sent(now, first)
+        for _ in range(1 if first else _copies(self._timer)):
+            self._send(mavlink.MAVLink_mission_request_list_message(*self._target, self.mission_type))
+        self.deadline = self._timer.sent(now, first) if first else _repeated(self._timer, now)
 
     def _request_item(self, now, first):
-        self._send(mavlink.MAVLink_mission_request_int_message(
-            *self._target, len(self.items), self.mission_type))
-        self.deadline = self._timer.sent(now, first)
+        for _ in range(1 if first else _copies(self._timer)):  # the vehicle answers each
+            self._send(mavlink.MAVLink_mission_request_int_message(
+                *self._target, len(self.items), self.mission_type))
+        self.deadline = self._timer.sent(now, first) if first else _repeated(self._timer, now)
 
     def _finish_download(self):
         self._send(mavlink.MAVLink_mission_ack_message(
@@ -463,6 +488,24 @@ class MissionClient(ServiceClient):
         elif msg.seq == seq and getattr(msg, "mission_type", 0) == mission_type:
             self.channel.send(mavlink.MAVLink_mission_ack_message(
                 *self._target, mavlink.MAV_MISSION_ACCEPTED, mission_type))
+
+
+def _copies(timer):
+    """How many copies the repeat `timer` is about to record goes out as."""
+    return 1 if timer.attempts == 0 else REPEAT_COPIES
+
+
+def _repeated(timer, now):
+    """`timer` records a repeat; its deadline: one round-trip timeout (at least
+    `STEADY_FLOOR` round trips) for the first `STEADY_REPEATS`, then backing off 1.5x
+    per repeat."""
+    deadline = timer.sent(now, first=False)
+    if timer.attempts > STEADY_REPEATS:
+        return deadline
+    rto = timer.rtt.timeout(timer.ceiling)
+    if timer.rtt.srtt is not None:
+        rto = min(timer.ceiling, max(rto, STEADY_FLOOR * timer.rtt.srtt))
+    return now + rto
 
 
 def _to_int(value, scale):

@@ -2,10 +2,12 @@
 
 Download is PARAM_REQUEST_LIST followed by selective repair: once the stream pauses,
 every missing index is re-requested with PARAM_REQUEST_READ through a small sliding
-window with adaptive timeouts, so a lossy link finishes instead of stalling. Duplicates
-and reordering are harmless (values are kept by index). Integer parameters travel
-C-cast (ArduPilot: the float holds the integer's value) or bytewise (PX4, MAVSDK: the
-float's bytes hold the integer); `ParamEncoding` picks one per vehicle.
+window with adaptive timeouts, so a lossy link finishes instead of stalling. Each
+request goes out twice, and the timeouts follow the round trip as it is measured (a
+real-time vehicle answers at its 50 Hz poll, so every idle wait is many round trips).
+Duplicates and reordering are harmless (values are kept by index). Integer parameters
+travel C-cast (ArduPilot: the float holds the integer's value) or bytewise (PX4,
+MAVSDK: the float's bytes hold the integer); `ParamEncoding` picks one per vehicle.
 """
 
 import enum
@@ -236,6 +238,12 @@ class ParamDownload(Operation):
         STREAMING = 2
         REPAIRING = 3
 
+    # Copies of each PARAM_REQUEST_LIST and PARAM_REQUEST_READ sent at once. Each copy is
+    # answered, so two get a round trip through 30 % loss each way 74 % of the time (one
+    # 49 %); duplicate answers are harmless (values are kept by index), and a vehicle
+    # that hears the list request twice at most restarts its stream.
+    COPIES = 2
+
     def __init__(self, send, target, rtt, encoding, progress=None, timeout=1.0, retries=15,
                  window=10):
         super().__init__()
@@ -248,7 +256,8 @@ class ParamDownload(Operation):
         self._timer = RetryTimer(rtt, timeout, retries)
         self._last_arrival = None
         self._interval = None
-        self._in_flight = {}  # index -> (sent at, deadline)
+        self._max_gap = 0.0  # longest wait between two PARAM_VALUEs so far, s
+        self._in_flight = {}  # index -> when its latest request went out
         self._attempts = {}
         self._queue = []
 
@@ -269,12 +278,13 @@ class ParamDownload(Operation):
         new = index not in self.params
         self.params[index] = Param(msg.param_id, decode_param_value(
             msg.param_value, msg.param_type, self._encoding), msg.param_type, index)
-        flight = self._in_flight.pop(index, None)
-        if flight is not None and self._attempts.get(index, 0) == 1:
-            self._rtt.sample(now - flight[0])
+        sent = self._in_flight.pop(index, None)
+        if sent is not None and self._attempts.get(index, 0) == 1:
+            self._rtt.sample(now - sent)
         if self._last_arrival is not None:
             gap = now - self._last_arrival
             self._interval = gap if self._interval is None else 0.8 * self._interval + 0.2 * gap
+            self._max_gap = max(self._max_gap, gap)
         self._last_arrival = now
         if new and self._progress is not None:
             self._progress(len(self.params), self.count)
@@ -297,14 +307,14 @@ class ParamDownload(Operation):
             # the stream paused: repair what is missing
             self.step = self.Step.REPAIRING
             self._queue = [i for i in range(self.count) if i not in self.params]
-        for index, (_, deadline) in list(self._in_flight.items()):
-            if deadline <= now:
-                del self._in_flight[index]
-                self._queue.append(index)
+        for index in [i for i in self._in_flight if self._due(i) <= now]:
+            del self._in_flight[index]
+            self._queue.append(index)
         self._fill_window(now)
 
     def _request_list(self, now, first):
-        self._send(mavlink.MAVLink_param_request_list_message(*self._target))
+        for _ in range(self.COPIES):
+            self._send(mavlink.MAVLink_param_request_list_message(*self._target))
         self.deadline = self._timer.sent(now, first)
 
     def _set_count(self, count):
@@ -314,10 +324,23 @@ class ParamDownload(Operation):
         self._queue = [i for i in self._queue if i < count]
 
     def _gap_timeout(self):
+        if self._rtt.srtt is None and self._max_gap > 0:
+            # No round trip measured (the list request was repeated, Karn's rule): the
+            # stream's own pacing says when it has paused, not the 1 s ceiling. Too
+            # early costs only requests for indices still on their way.
+            return min(self._timeout, max(0.05, 3 * self._max_gap))
         base = self._rtt.timeout(self._timeout)
         if self._interval is not None:
             base = max(base, min(self._timeout, 4 * self._interval))
         return base
+
+    def _due(self, index):
+        """When the request in flight for `index` counts as lost: the round-trip timeout
+        as measured now, not when it was sent (the first repair requests go out before
+        any round trip is known, and would hold the window for the 1 s ceiling), grown
+        1.5x per earlier request for this index."""
+        backoff = 1.5 ** (self._attempts[index] - 1)
+        return self._in_flight[index] + min(self._timeout, self._rtt.timeout(self._timeout) * backoff)
 
     def _fill_window(self, now):
         queue = self._queue
@@ -333,11 +356,11 @@ class ParamDownload(Operation):
                     f"({missing} of {self.count} missing)"))
                 return
             self._attempts[index] = attempts + 1
-            timeout = min(self._timeout, self._rtt.timeout(self._timeout) * 1.5 ** attempts)
-            self._in_flight[index] = (now, now + timeout)
-            self._send(mavlink.MAVLink_param_request_read_message(*self._target, b"", index))
+            self._in_flight[index] = now
+            for _ in range(self.COPIES):
+                self._send(mavlink.MAVLink_param_request_read_message(*self._target, b"", index))
         if self._in_flight:
-            self.deadline = min(d for _, d in self._in_flight.values())
+            self.deadline = min(self._due(i) for i in self._in_flight)
         elif not self.done:
             self.deadline = now + self._gap_timeout()
 

@@ -6,7 +6,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from gcs.mission_item import MissionItem
 from gcs.services.mission import (MissionClear, MissionDownload, MissionProtocolError,
                                   MissionRejected, MissionResult, MissionTimeout, MissionUpload,
-                                  item_from_message, item_to_message)
+                                  STEADY_FLOOR, STEADY_REPEATS, item_from_message,
+                                  item_to_message)
 from tests.gcs.helpers import RttEstimator, Wire, from_vehicle
 
 
@@ -52,7 +53,31 @@ def test_upload_repeats_last_item_when_ack_is_missing():
     op.handle_message(request(0), 0.01)
     wire.take()
     op.handle_timeout(op.deadline)
-    assert [(m.get_type(), m.seq) for m in wire.sent] == [("MISSION_ITEM_INT", 0)]
+    assert [(m.get_type(), m.seq) for m in wire.take()] == [("MISSION_ITEM_INT", 0)]
+    op.handle_timeout(op.deadline)
+    # then two copies: one more than the vehicle's requests for it, so a vehicle holding it answers
+    assert [(m.get_type(), m.seq) for m in wire.take()] == [("MISSION_ITEM_INT", 0)] * 2
+
+
+@pytest.mark.timeout(10)
+@pytest.mark.parametrize("samples", [[0.02], [0.02] * 40], ids=["one sample", "collapsed spread"])
+def test_upload_repeats_an_item_at_the_round_trip_timeout_before_backing_off(samples):
+    rtt = RttEstimator()
+    for sample in samples:
+        rtt.sample(sample)
+    op = MissionUpload(Wire(), (1, 1), rtt, items(3), timeout=1.0)
+    op.start(0.0)
+    op.handle_message(request(0), 0.0)
+    # the measured timeout, but not inside the ordinary spread of round trips
+    rto = max(rtt.timeout(1.0), STEADY_FLOOR * rtt.srtt)
+    waits = []
+    for _ in range(STEADY_REPEATS + 2):
+        now = op.deadline
+        op.handle_timeout(now)
+        waits.append(op.deadline - now)
+    steady = STEADY_REPEATS
+    assert waits[:steady] == pytest.approx([rto] * steady)
+    assert waits[steady] > 1.4 * waits[0] and waits[steady + 1] > waits[steady]  # then backs off
 
 
 def test_upload_error_ack_names_the_result():
@@ -93,11 +118,12 @@ def test_download_requests_each_item_and_acks():
     op.start(0.0)
     op.handle_message(from_vehicle(mavlink.MAVLink_mission_count_message(255, 190, 2, 0)), 0.01)
     op.handle_timeout(op.deadline)  # item 0 lost: asked again
+    op.handle_timeout(op.deadline)  # and again, twice now (the vehicle answers each copy)
     op.handle_message(from_vehicle(item_to_message(src[0], (255, 190))), 0.3)
     op.handle_message(from_vehicle(item_to_message(src[0], (255, 190))), 0.3)  # duplicate
     op.handle_message(from_vehicle(item_to_message(src[1], (255, 190))), 0.31)
-    assert wire.types() == ["MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST_INT",
-                            "MISSION_REQUEST_INT", "MISSION_ACK"]
+    assert wire.types() == ["MISSION_REQUEST_LIST"] + ["MISSION_REQUEST_INT"] * 5 + ["MISSION_ACK"]
+    assert [m.seq for m in wire.sent[1:6]] == [0, 0, 0, 0, 1]
     assert op.done and op.result == src
 
 
@@ -172,7 +198,7 @@ def test_vehicle_rerequests_spend_none_of_the_retries():
     assert not op.done and [m.seq for m in wire.take()] == [1] * 10
     for _ in range(3):  # then falls silent: our own retries are still bounded
         op.handle_timeout(op.deadline)
-    assert wire.types() == ["MISSION_ITEM_INT", "MISSION_ITEM_INT", "MISSION_COUNT"]
+    assert wire.types() == ["MISSION_ITEM_INT"] * 3 + ["MISSION_COUNT"]  # repeats: 1, then 2 copies
     for _ in range(3):  # and a vehicle gone for good ends the upload
         op.handle_timeout(op.deadline)
     assert isinstance(op.error, MissionTimeout) and "after MISSION_COUNT" in str(op.error)

@@ -25,7 +25,7 @@ def test_download_requests_list_then_finishes_with_every_index():
     seen = []
     op = ParamDownload(wire, (1, 1), RttEstimator(), C_CAST, progress=lambda a, b: seen.append((a, b)))
     op.start(0.0)
-    assert wire.types() == ["PARAM_REQUEST_LIST"]
+    assert wire.types() == ["PARAM_REQUEST_LIST"] * ParamDownload.COPIES
     for i in (2, 0, 1, 1):  # reordered, duplicated
         op.handle_message(value_msg(f"P{i}", float(i), INT32, 3, i), 0.01)
     assert op.done and [p.name for p in op.result] == ["P0", "P1", "P2"]
@@ -41,12 +41,13 @@ def test_download_rerequests_missing_indices_by_index():
         op.handle_message(value_msg(f"P{i}", 0.0, REAL32, 5, i), 0.01)
     op.handle_timeout(op.deadline)
     requests = wire.take()
-    assert sorted(m.param_index for m in requests) == [1, 2]
+    copies = ParamDownload.COPIES
+    assert sorted(m.param_index for m in requests) == [1] * copies + [2] * copies
     assert all(m.get_type() == "PARAM_REQUEST_READ" for m in requests)
     # index 1 answered, index 2 lost again: only 2 is asked for once more
     op.handle_message(value_msg("P1", 0.0, REAL32, 5, 1), op.deadline - 0.01)
     op.handle_timeout(op.deadline)
-    assert [m.param_index for m in wire.take()] == [2]
+    assert [m.param_index for m in wire.take()] == [2] * copies
     op.handle_message(value_msg("P2", 0.0, REAL32, 5, 2), op.deadline - 0.01)
     assert op.done and len(op.result) == 5
 
@@ -57,9 +58,27 @@ def test_download_resends_list_request_when_nothing_arrives():
     op.start(0.0)
     op.handle_timeout(op.deadline)
     op.handle_timeout(op.deadline)
-    assert wire.types() == ["PARAM_REQUEST_LIST"] * 3
+    assert wire.types() == ["PARAM_REQUEST_LIST"] * 3 * ParamDownload.COPIES
     op.handle_timeout(op.deadline)
     assert isinstance(op.error, ParamTimeout)
+
+
+@pytest.mark.timeout(10)
+def test_download_times_repairs_by_the_round_trip_measured_after_they_were_sent():
+    # the list request was repeated, so no round trip is known (Karn's rule)
+    wire = Wire()
+    op = ParamDownload(wire, (1, 1), RttEstimator(), C_CAST, timeout=1.0)
+    op.start(0.0)
+    op.handle_timeout(op.deadline)
+    for i, t in ((0, 1.01), (3, 1.03), (6, 1.05)):  # a stream paced 20 ms apart, holes between
+        op.handle_message(value_msg(f"P{i}", 0.0, REAL32, 8, i), t)
+    assert op.deadline == pytest.approx(1.11)  # paused: 3 x its longest gap, not the 1 s ceiling
+    wire.take()
+    op.handle_timeout(op.deadline)  # repairs 1, 2, 4, 5, 7 with no round trip known
+    assert sorted({m.param_index for m in wire.take()}) == [1, 2, 4, 5, 7]
+    op.handle_message(value_msg("P1", 0.0, REAL32, 8, 1), 1.13)  # 20 ms: the first sample
+    # the others are now due one measured timeout after they went out, not at the ceiling
+    assert op.deadline == pytest.approx(1.11 + 0.02 + 4 * 0.01)
 
 
 def test_download_gives_up_on_an_index_after_bounded_retries():

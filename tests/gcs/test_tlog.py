@@ -1,6 +1,8 @@
 """Telemetry logs: written by the GCS, read by pymavlink's mavlogdump, replayed as a link."""
 
+import datetime
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.api import connect
 from gcs.errors import FileFormatError
-from gcs.files.tlog import TlogWriter, iter_tlog_packets, read_tlog
+from gcs.files.tlog import TlogWriter, iter_tlog_packets, read_tlog, session_tlog_path
 from gcs.link.codec import Encoder
 from tests.gcs.conftest import free_udp_port
 from tests.gcs.fake_vehicle import FakeVehicle
@@ -25,7 +27,8 @@ def test_gcs_tlog_has_sent_and_received_and_mavlogdump_reads_it(tmp_path, gcs_po
             v.params.download()
             v.commands.arm()
             path = gs.tlog_path
-    assert path.parent == tmp_path and path.suffix == ".tlog"
+    assert path.parent == tmp_path
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d_\d\d-\d\d-\d\d(_\d+)?\.tlog", path.name), path.name
     records = read_tlog(path)
     ours = [m for _, m in records]
     kinds = {(m.get_srcSystem(), m.get_type()) for m in ours}
@@ -41,6 +44,24 @@ def test_gcs_tlog_has_sent_and_received_and_mavlogdump_reads_it(tmp_path, gcs_po
     dumped = [json.loads(line)["meta"] for line in out.splitlines() if line.startswith("{")]
     assert [d["type"] for d in dumped] == [m.get_type() for m in ours]
     assert [d["timestamp"] for d in dumped] == pytest.approx(stamps, abs=1e-5)
+
+
+@pytest.mark.timeout(10)
+def test_session_file_is_named_by_its_start_time(tmp_path):
+    start = datetime.datetime(2026, 12, 14, 9, 5, 7)  # local time, as the names are
+    assert session_tlog_path(tmp_path, start) == tmp_path / "2026-12-14_09-05-07.tlog"
+    t0 = start.timestamp() + 0.75
+    first = TlogWriter(tmp_path, clock=lambda: t0)  # a directory: a session file in it
+    again = TlogWriter(tmp_path, clock=lambda: t0 + 0.1)  # the same second: a file of its own
+    later = TlogWriter(tmp_path, clock=datetime.datetime(2027, 1, 2, 23, 59, 59).timestamp)
+    pkt = Encoder(1, 1).pack(mavlink.MAVLink_heartbeat_message(4, 3, 0, 0, 3, 3))
+    for writer in (first, again, later):
+        writer.write(pkt)
+        writer.close()
+    assert [w.path.name for w in (first, again, later)] == [
+        "2026-12-14_09-05-07.tlog", "2026-12-14_09-05-07_1.tlog", "2027-01-02_23-59-59.tlog"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [w.path.name for w in (first, again, later)]
+    assert [t for t, _ in read_tlog(first.path)] == pytest.approx([t0])
 
 
 def test_writer_flushes_within_a_second(tmp_path):

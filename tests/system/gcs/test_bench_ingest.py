@@ -17,7 +17,8 @@ from tests.system.gcs.support import REPO
 
 @pytest.mark.timeout(90)
 def test_ingest_benchmark_on_a_real_capture(capsys):
-    result = subprocess.run([sys.executable, "-m", "bench.gcs_ingest", "--record", "2", "--repeat", "2"],
+    result = subprocess.run([sys.executable, "-m", "bench.gcs_ingest", "--record", "2", "--repeat", "2",
+                             "--min-messages", "3000"],  # fed twice or so: the replay path, cheaply
                             capture_output=True, text=True, timeout=80, cwd=REPO)
     assert result.returncode == 0, result.stdout + result.stderr
     lines = result.stdout.strip().splitlines()
@@ -25,4 +26,5 @@ def test_ingest_benchmark_on_a_real_capture(capsys):
     with capsys.disabled():
         print("\n" + "\n".join(lines[:-1]))
     assert figures["checks_ok"] and figures["messages"] > 200
+    assert figures["messages"] == figures["captured_datagrams"] * figures["replays"] >= 3000
     assert figures["pymavlink_msgs_per_s"] > 0 and figures["ratio_full_to_pymavlink"] > 0

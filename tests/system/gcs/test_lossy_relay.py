@@ -8,7 +8,11 @@ drops 30 % of datagrams each way, duplicates and reorders some (seeded). Over it
 * a 100-item mission upload completes, in under 15 s, and the vehicle holds it exactly
   (read back through the relay by the ground station and, independently, by the monitor).
 
-The wall times are printed with the relay's counters.
+Both airframes at the harness's 10x speed-up, and the helicopter at real time: a vehicle
+answers at its 50 Hz MAVLink poll and re-requests a lost item after 1 s of its own
+(simulated) time, so at 10x its timers cover for the ground station ten times as fast
+as a real vehicle's would; at 1x the ground station's own repeats must carry the
+transfers. The wall times are printed with the relay's counters.
 """
 
 import time
@@ -16,21 +20,24 @@ import time
 import pytest
 
 from gcs.relay import LossyRelay
-from tests.system.gcs.support import (f32, make_mission, message_values, mission_differences,
-                                      wire_values)
+from tests.system.gcs.support import (SPEEDUP, f32, make_mission, message_values,
+                                      mission_differences, wire_values)
 
 WALL_LIMIT = 15.0
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("frame, seed", [("heli", 1), ("plane", 2)])
-def test_params_and_mission_complete_through_loss(frame, seed, autopilot, ground_station,
-                                                  gcs_port, capsys):
+@pytest.mark.parametrize("frame, seed, speedup", [("heli", 1, SPEEDUP), ("plane", 2, SPEEDUP),
+                                                  ("heli", 3, 1.0)],
+                         ids=["heli", "plane", "heli-real-time"])
+def test_params_and_mission_complete_through_loss(frame, seed, speedup, autopilot,
+                                                  ground_station, gcs_port, capsys):
     relay = LossyRelay(("127.0.0.1", 0), ("127.0.0.1", gcs_port), loss=0.3, duplicate=0.05,
                        reorder=0.1, seed=seed).start()
     try:
-        ap = autopilot(frame, links=[f"udpout:127.0.0.1:{relay.listen_address[1]}"])
+        ap = autopilot(frame, links=[f"udpout:127.0.0.1:{relay.listen_address[1]}"],
+                       speedup=speedup)
         reference = ap.monitor.param_list(1)  # before the GCS starts: a quiet, lossless read
         gs = ground_station(f"udpin:127.0.0.1:{gcs_port}")
         v = gs.vehicle(1, timeout=20)
@@ -53,7 +60,7 @@ def test_params_and_mission_complete_through_loss(frame, seed, autopilot, ground
         relay.stop()
 
     with capsys.disabled():
-        print(f"\n[lossy relay {frame} seed {seed}] {len(params)} params {t_params:.2f} s, "
+        print(f"\n[lossy relay {frame} x{speedup:g} seed {seed}] {len(params)} params {t_params:.2f} s, "
               f"100-item upload {t_upload:.2f} s, download {t_download:.2f} s; "
               f"relay a→b {relay.a_to_b}, b→a {relay.b_to_a}; "
               f"GCS-measured loss {status.loss_fraction:.3f}")

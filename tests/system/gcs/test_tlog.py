@@ -1,9 +1,12 @@
 """The ``.tlog`` the ground station writes during a real flight is complete and readable.
 
 * ``gcs mission fly --tlog FILE`` on the real heli: pymavlink's own ``mavlogdump.py``
-  (from the venv) reads every record (same count as `gcs.files.tlog`, no bad data), every
-  message type the vehicle sent during the session (seen independently by the monitor
-  link, which gets the same stream) is in it, and so is what the GCS sent.
+  (from the venv) reads every record, the same records in the same order (type and
+  timestamp each) as `gcs.files.tlog`, no bad data; every message the vehicle sent
+  during the session is in it, one for one: the vehicle sends each message on every
+  link with the same sequence number, so its messages in the log, as (type, sequence
+  number), are exactly an unbroken run of what the monitor link received; and what the
+  GCS sent is in it too.
 * The same command killed with SIGKILL mid-flight leaves a .tlog that both readers
   parse to the end, whose last record is stamped within 1.5 s of the kill (the writer
   flushes every 0.5 s).
@@ -63,20 +66,30 @@ def test_flight_tlog_is_read_by_mavlogdump_with_every_type(autopilot, gcs_port, 
     assert [t for t, _, _ in dumped] == [m.get_type() for _, m in ours]
     assert [round(ts, 3) for _, ts, _ in dumped] == [round(ts, 3) for ts, _ in ours]
 
-    # every type the vehicle sent while the GCS was logging
-    start, end = ours[0][0], ours[-1][0]
-    sent = {m.get_type() for m in ap.monitor.messages_between(start + 0.5, end - 0.5)}
+    # every message the vehicle sent while the GCS was logging, one for one
+    def vehicle_stream(messages):
+        return [(m.get_type(), m.get_seq()) for m in messages
+                if (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)]
+
+    logged = vehicle_stream(m for _, m in ours)
+    heard = vehicle_stream(ap.monitor.messages())
+    starts = [i for i, key in enumerate(heard) if key == logged[0]
+              and heard[i:i + len(logged)] == logged]
+    assert starts, (f"the vehicle's {len(logged)} messages in the tlog are not an unbroken run of "
+                    f"the {len(heard)} the monitor received")
+    first = starts[0]
+    assert len(logged) > 500 and first + len(logged) < len(heard)  # the vehicle went on sending
     logged_from_vehicle = {t for t, _, src in dumped if src == 1}
-    missing = sent - logged_from_vehicle
-    assert not missing, f"types sent by the vehicle but not in the tlog: {sorted(missing)}"
+    assert logged_from_vehicle == {t for t, _ in logged}
     for kind in ("HEARTBEAT", "GLOBAL_POSITION_INT", "ATTITUDE", "MISSION_REQUEST_INT",
                  "MISSION_ACK", "COMMAND_ACK", "MISSION_CURRENT", "MISSION_ITEM_REACHED",
                  "STATUSTEXT", "HOME_POSITION"):
         assert kind in logged_from_vehicle, kind
     from_gcs = {t for t, _, src in dumped if src == 255}
     assert {"HEARTBEAT", "MISSION_COUNT", "MISSION_ITEM_INT", "COMMAND_LONG"} <= from_gcs
-    print(f"{len(records)} records, {len(logged_from_vehicle)} vehicle types, "
-          f"{len(from_gcs)} GCS types")
+    print(f"{len(records)} records: {len(logged)} from the vehicle (monitor's messages "
+          f"{first}..{first + len(logged) - 1} of {len(heard)}), {len(logged_from_vehicle)} vehicle "
+          f"types, {len(from_gcs)} GCS types")
 
 
 @pytest.mark.slow
