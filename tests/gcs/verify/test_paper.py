@@ -12,7 +12,8 @@ most of the staircase's tracking lag, but under the disturbance the 1- and 2-DOF
 largest error is the gust's own (≈ 4.2 m, set by the feedback's disturbance rejection,
 which a reference feed-forward cannot change), above the preview's (3.76 m); the
 cascade's rate loop rejects the gust earlier and its largest error is below the
-preview's: the issue's claims are asserted for the cascade, the mechanism for the others.
+preview's. The issue's claims are asserted for the cascade; the other laws' figures are
+`bench.paper`'s.
 """
 
 import dataclasses
@@ -64,50 +65,38 @@ def test_short_comparison_table_and_plots(designs, tmp_path):
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
 def test_paper_staircase_acceptance(designs, capsys):
+    """The issue's claims for the robust (cascade) law against preview on identical runs.
+
+    Only the two laws the claims compare are flown (four 300 s flights); the 1- and 2-DOF
+    laws' rows, and the default loop's, are `bench.paper`'s (its table says which claims
+    each holds).
+    """
     s = load_scenario("paper_staircase")
     one, two, casc = designs["robust"], designs["robust2"], designs["cascade"]
     assert one.ff == 0.0 and two.ff > 0.0 and np.array_equal(one.A, two.A)   # the same feedback
-    assert one.kv == two.kv == 0.0 and casc.kv > 0.0
-    # the default loop is left to bench.paper (it is claimed against nothing here)
-    cmp = compare(s, (one, two, casc, designs["preview"]))
+    assert one.kv == two.kv == 0.0 and casc.kv > 0.0 and casc.ff > 0.0
+    cmp = compare(s, (casc, designs["preview"]))
     claims = acceptance(cmp)
     with capsys.disabled():
         print("\n" + format_table(cmp))
         for claim, holds, numbers in claims:
             print(f"  [{'yes' if holds else 'NO '}] {claim}: {numbers}")
-    # every robust law held to every claim; the cascade meets all of them
-    assert sum("2-DOF" in c for c, _, _ in claims) == sum(casc.name in c for c, _, _ in claims) == len(claims) // 3
-    assert all(h for c, h, _ in claims if casc.name in c), [c for c, h, _ in claims if not h]
+    assert claims and all(casc.name in c for c, _, _ in claims)
+    assert all(h for _, h, _ in claims), [c for c, h, _ in claims if not h]
     prev, prev_calm = cmp.row("preview", True).figures, cmp.row("preview", False).figures
-    # the issue's claims, as written, for the cascade: with gust and noise max |e| < 10 m,
+    # the issue's claims, as written: with gust and noise max |e| < 10 m (the paper: < 20 m),
     # |de| <= 0.6 rad throughout, below the preview's on the same run; calm, the preview
     # better than or close to it (close: within 1 m of max |e|)
-    rob, calm_c = cmp.row(casc.name, True).figures, cmp.row(casc.name, False).figures
-    assert rob["max_error"] < 10.0 and rob["max_error"] < prev["max_error"]
-    assert rob["max_elevator"] <= 0.6 and rob["saturated_time"] == 0.0
-    assert prev_calm["max_error"] <= calm_c["max_error"] + 1.0
-    for ctrl in (one, two):
-        rob = cmp.row(ctrl.name, True).figures
-        assert rob["max_error"] < 10.0                       # the paper: < 20 m
-        assert rob["max_elevator"] <= 0.6 and rob["saturated_time"] == 0.0
-        assert np.isfinite(rob["recovery_time"])
-        # without disturbance the preview controller tracks the staircase better (as the paper reports)
-        calm = cmp.row(ctrl.name, False).figures
-        assert prev_calm["max_error"] < calm["max_error"] and prev_calm["rms_error"] < calm["rms_error"]
-    # the feed-forward takes the staircase's tracking lag away: calm, and away from the gust
-    calm1, calm2 = cmp.row(one.name, False).figures, cmp.row(two.name, False).figures
-    assert calm2["max_error"] < 0.9 * calm1["max_error"] and calm2["rms_error"] < 0.8 * calm1["rms_error"]
-    dist1, dist2 = cmp.row(one.name, True), cmp.row(two.name, True)
-    assert dist2.figures["rms_error"] < dist1.figures["rms_error"]
-    # ... but under gust and noise each robust law's largest error is the gust's, which a
-    # reference feed-forward cannot reduce: away from the gust the 2-DOF law stays below the
-    # preview's largest error (whether its maximum does is the claim acceptance() reports)
-    t = dist2.trace["t"]
-    gust = (t >= s.gust.start_time) & (t <= s.gust.start_time + s.metrics.recovery_window)
-    for row in (dist1, dist2):
-        e = np.abs(row.trace["error"])
-        assert e[gust].max() == pytest.approx(row.figures["max_error"]) and e[~gust].max() < e[gust].max()
-    assert np.abs(dist2.trace["error"][~gust]).max() < prev["max_error"]
+    rob, calm = cmp.row(casc.name, True), cmp.row(casc.name, False).figures
+    fig = rob.figures
+    assert fig["max_error"] < 10.0 and fig["max_error"] < prev["max_error"]
+    assert fig["max_elevator"] <= 0.6 and fig["saturated_time"] == 0.0
+    assert np.abs(rob.trace["elevator"]).max() <= 0.6                 # the traced surface itself
+    assert np.isfinite(fig["recovery_time"])
+    assert prev_calm["max_error"] <= calm["max_error"] + 1.0
+    # identical runs: both laws saw the same reference
+    for r in cmp.rows:
+        assert np.array_equal(r.trace["reference"], cmp.rows[0].trace["reference"])
 
 
 @pytest.mark.slow
