@@ -15,7 +15,7 @@ stay cached; compiling the small stepper costs a fraction of a second.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 
 from sim.rigid_body import QW
 from sim.rotations import normalize_quat
@@ -69,8 +69,12 @@ def rk4_step_batch_parallel(deriv, xs, us, ps, winds, dt):
     Vehicles are independent, so the result is identical to the serial one.
     Waking the thread pool costs more than small batches gain, and a busy core
     stalls every step at the join, so :class:`sim.vehicle.Batch` uses this only
-    for large batches.
+    for large batches. The rows go in one contiguous block per thread, each
+    with its own stage array, so a step allocates once per thread, not per row.
     """
-    for i in prange(xs.shape[0]):
+    n = xs.shape[0]
+    blocks = min(n, get_num_threads())
+    for b in prange(blocks):
         work = np.empty((5, xs.shape[1]))
-        rk4_into(deriv, xs[i], us[i], ps[i], winds[i], dt, work, xs[i])
+        for i in range(b * n // blocks, (b + 1) * n // blocks):
+            rk4_into(deriv, xs[i], us[i], ps[i], winds[i], dt, work, xs[i])

@@ -15,7 +15,8 @@ from sim.rotations import dcm_elements
 
 __all__ = [
     "PN", "PE", "PD", "U", "V", "W", "QW", "QX", "QY", "QZ", "P", "Q", "R",
-    "N_RIGID", "RIGID_STATE_NAMES", "GRAVITY", "rigid_body_derivative", "air_velocity_body",
+    "N_RIGID", "RIGID_STATE_NAMES", "GRAVITY", "rigid_body_derivative", "rigid_body_derivative_xyz",
+    "air_velocity_body",
 ]
 
 PN, PE, PD = 0, 1, 2
@@ -49,6 +50,18 @@ def rigid_body_derivative(x, force_body, moment_body, mass, jx, jy, jz, jxz, out
     ``force_body`` excludes gravity, which is added here. The inertia tensor is
     ``[[jx, 0, -jxz], [0, jy, 0], [-jxz, 0, jz]]`` (kg·m²).
     """
+    rigid_body_derivative_xyz(x, force_body[0], force_body[1], force_body[2],
+                              moment_body[0], moment_body[1], moment_body[2],
+                              mass, jx, jy, jz, jxz, out)
+
+
+@njit(cache=True)
+def rigid_body_derivative_xyz(x, fx, fy, fz, mx_body, my_body, mz_body, mass, jx, jy, jz, jxz, out):
+    """:func:`rigid_body_derivative` with force and moment as scalars (body axes).
+
+    The airframe derivatives run four times per RK4 step for every vehicle: passing
+    six floats instead of two fresh 3-vectors keeps the heap out of that loop.
+    """
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = dcm_elements(x, QW)
     u, v, w = x[U], x[V], x[W]
     p, q, r = x[P], x[Q], x[R]
@@ -58,9 +71,9 @@ def rigid_body_derivative(x, force_body, moment_body, mass, jx, jy, jz, jxz, out
     out[PD] = r20 * u + r21 * v + r22 * w
     # Translational: gravity rotated into body axes, plus Coriolis terms.
     gx, gy, gz = r20 * GRAVITY, r21 * GRAVITY, r22 * GRAVITY
-    out[U] = r * v - q * w + gx + force_body[0] / mass
-    out[V] = p * w - r * u + gy + force_body[1] / mass
-    out[W] = q * u - p * v + gz + force_body[2] / mass
+    out[U] = r * v - q * w + gx + fx / mass
+    out[V] = p * w - r * u + gy + fy / mass
+    out[W] = q * u - p * v + gz + fz / mass
     qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
     out[QW] = 0.5 * (-qx * p - qy * q - qz * r)
     out[QX] = 0.5 * (qw * p + qy * r - qz * q)
@@ -70,9 +83,9 @@ def rigid_body_derivative(x, force_body, moment_body, mass, jx, jy, jz, jxz, out
     hx = jx * p - jxz * r
     hy = jy * q
     hz = jz * r - jxz * p
-    mx = moment_body[0] - (q * hz - r * hy)
-    my = moment_body[1] - (r * hx - p * hz)
-    mz = moment_body[2] - (p * hy - q * hx)
+    mx = mx_body - (q * hz - r * hy)
+    my = my_body - (r * hx - p * hz)
+    mz = mz_body - (p * hy - q * hx)
     det = jx * jz - jxz * jxz
     out[P] = (jz * mx + jxz * mz) / det
     out[Q] = my / jy

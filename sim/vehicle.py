@@ -7,6 +7,7 @@ Python calls. :class:`Vehicle` is the single-vehicle case.
 
 from __future__ import annotations
 
+import time
 from typing import Any, Sequence
 
 import numpy as np
@@ -16,10 +17,50 @@ from sim.errors import SimConfigError
 from sim.integrate import rk4_step, rk4_step_batch, rk4_step_batch_parallel
 from sim.validation import check_positive
 
-__all__ = ["Vehicle", "Batch", "N_WIND", "PARALLEL_MIN"]
+__all__ = ["Vehicle", "Batch", "StepperChoice", "N_WIND", "PARALLEL_MIN", "PROBE_EVERY"]
 
 N_WIND = 6  # wind input: NED wind (3) then body-axis wind (3), m/s
 PARALLEL_MIN = 128  # batches at least this large are stepped on every core
+PROBE_EVERY = 128  # auto mode: steps between trials of the stepper not in use
+
+
+class StepperChoice:
+    """Picks the serial or the parallel batch stepper by their measured step times.
+
+    Both steppers give bit-identical states, so the choice changes speed only. The
+    parallel one wins on idle cores (3–4 M against 1.3 M vehicle-steps/s for 1000
+    planes on 2 cores) but collapses when another process holds a core: its
+    spin-waiting OpenMP worker and that process take turns by whole scheduler
+    slices, and a step took ~7.7 ms instead of ~0.3 ms (0.13 M vehicle-steps/s).
+    So the one with the lower mean step time is used, and the other is tried for
+    one step every ``probe_every`` steps in case the load has changed. A trial's
+    time replaces that stepper's figure (so a stale one, such as a first call's
+    compile time, lasts one probe at most); steps of the stepper in use update its
+    mean by 1/8, so one slow step (a preempted worker, the pool waking after a
+    trial) does not switch on its own while a collapse does within two steps.
+    """
+
+    def __init__(self, probe_every: int = PROBE_EVERY):
+        self.probe_every = probe_every
+        self.mean = {True: None, False: None}  # parallel? -> mean step time (s)
+        self.steps = 0
+        self._replace = True  # the coming step's time replaces its stepper's mean
+
+    def next_parallel(self) -> bool:
+        """Whether the next step should run on every core."""
+        par, ser = self.mean[True], self.mean[False]
+        if par is None or ser is None:
+            self._replace = True
+            return par is None
+        probe = self.steps % self.probe_every == 0
+        self._replace = probe
+        return (par <= ser) != probe
+
+    def record(self, parallel: bool, seconds: float) -> None:
+        """Account one step of ``seconds`` by the stepper :meth:`next_parallel` chose."""
+        old = self.mean[parallel]
+        self.mean[parallel] = seconds if self._replace or old is None else old + (seconds - old) / 8.0
+        self.steps += 1
 
 
 def _as_vector(name: str, value: Any, size: int) -> np.ndarray:
@@ -70,8 +111,9 @@ class Batch:
     dt : float
         Step (s).
     parallel : bool, optional
-        Share the vehicles among the cores; default when ``n >= PARALLEL_MIN``.
-        Either way the trajectories are the same.
+        Share the vehicles among the cores (``True``) or not (``False``); by default
+        batches of at least ``PARALLEL_MIN`` pick per step by measured speed
+        (:class:`StepperChoice`). Either way the trajectories are the same.
     """
 
     def __init__(self, airframe: Airframe, n: int, params: Any = None,
@@ -101,6 +143,14 @@ class Batch:
         self._zero_wind = np.zeros((self.n, N_WIND))
         use_parallel = self.n >= PARALLEL_MIN if parallel is None else bool(parallel)
         self._stepper = rk4_step_batch_parallel if use_parallel else rk4_step_batch
+        self._choice = None
+        if parallel is None and use_parallel:
+            self._choice = StepperChoice()
+            # Compile both steppers now (on no rows), not inside the first timed steps.
+            empty = np.empty((0, airframe.n_states))
+            for stepper in (rk4_step_batch, rk4_step_batch_parallel):
+                stepper(airframe.derivative_into, empty, np.empty((0, airframe.n_inputs)),
+                        np.empty((0, self.packed.shape[1])), np.empty((0, N_WIND)), self.dt)
 
     def step(self, commands: Any, winds: Any = None) -> np.ndarray:
         """Advance every vehicle one step; ``commands`` is (n, nu), ``winds`` (n, 6)."""
@@ -110,6 +160,13 @@ class Batch:
         ws = self._zero_wind if winds is None else np.ascontiguousarray(winds, dtype=float)
         if ws.shape != (self.n, N_WIND):
             raise SimConfigError("winds", f"expected shape {(self.n, N_WIND)}, got {ws.shape}")
-        self._stepper(self.airframe.derivative_into, self.states, us, self.packed, ws, self.dt)
+        if self._choice is None:
+            self._stepper(self.airframe.derivative_into, self.states, us, self.packed, ws, self.dt)
+        else:
+            on_all_cores = self._choice.next_parallel()
+            stepper = rk4_step_batch_parallel if on_all_cores else rk4_step_batch
+            start = time.perf_counter()
+            stepper(self.airframe.derivative_into, self.states, us, self.packed, ws, self.dt)
+            self._choice.record(on_all_cores, time.perf_counter() - start)
         self.time += self.dt
         return self.states

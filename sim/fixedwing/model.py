@@ -29,8 +29,9 @@ import numpy as np
 from numba import njit
 
 from sim.fixedwing import params as _pi
-from sim.rigid_body import N_RIGID, PD, QW, QX, QY, QZ, U, V, W, P, Q, R
-from sim.rigid_body import air_velocity_body, rigid_body_derivative
+from sim.rigid_body import N_RIGID, PD, QW, U, V, W, P, Q, R
+from sim.rigid_body import air_velocity_body, rigid_body_derivative_xyz
+from sim.rotations import dcm_elements
 
 __all__ = [
     "DELTA_E", "DELTA_A", "DELTA_R", "DELTA_T", "N_STATES", "ACTUATOR_STATE_NAMES",
@@ -96,8 +97,11 @@ def _actuator_rate(state, command, lo, hi, tau, rate):
 
 
 @njit(cache=True)
-def _ground_contact(x, p, force, moment, delta_r):
-    """Add the gear's contact forces and moments (body axes) to ``force``/``moment``."""
+def _ground_contact(x, p, fx, fy, fz, mx, my, mz, delta_r):
+    """``(fx, fy, fz, mx, my, mz)`` plus the gear's contact forces and moments (body axes).
+
+    Scalars in and out, so the derivative allocates nothing per call.
+    """
     gear_z = p[_pi.I_GEAR_Z]
     nose_x, main_x, main_y = p[_pi.I_NOSE_X], p[_pi.I_MAIN_X], p[_pi.I_MAIN_Y]
     ground_pd = -p[_pi.I_GROUND]
@@ -105,18 +109,8 @@ def _ground_contact(x, p, force, moment, delta_r):
     # rest while the whole vehicle is clear of the ground.
     reach = math.sqrt(max(nose_x * nose_x, main_x * main_x + main_y * main_y) + gear_z * gear_z)
     if x[PD] + reach < ground_pd:
-        return
-    qw, qx, qy, qz = x[QW], x[QX], x[QY], x[QZ]
-    # Rows of the body-to-NED rotation, written out to avoid an allocation.
-    r00 = qw * qw + qx * qx - qy * qy - qz * qz
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = qw * qw - qx * qx + qy * qy - qz * qz
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = qw * qw - qx * qx - qy * qy + qz * qz
+        return fx, fy, fz, mx, my, mz
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = dcm_elements(x, QW)
     k, c = p[_pi.I_GEAR_K], p[_pi.I_GEAR_C]
     mu_roll, mu_side, v_eps = p[_pi.I_MU_ROLL], p[_pi.I_MU_SIDE], p[_pi.I_V_FRICTION]
     # The pedals turn the nose wheel the way the rudder yaws the aircraft. Positive δr
@@ -167,12 +161,13 @@ def _ground_contact(x, p, force, moment, delta_r):
         fbx = r00 * f_n + r10 * f_e + r20 * f_d
         fby = r01 * f_n + r11 * f_e + r21 * f_d
         fbz = r02 * f_n + r12 * f_e + r22 * f_d
-        force[0] += fbx
-        force[1] += fby
-        force[2] += fbz
-        moment[0] += by * fbz - bz * fby
-        moment[1] += bz * fbx - bx * fbz
-        moment[2] += bx * fby - by * fbx
+        fx += fbx
+        fy += fby
+        fz += fbz
+        mx += by * fbz - bz * fby
+        my += bz * fbx - bx * fbz
+        mz += bx * fby - by * fbx
+    return fx, fy, fz, mx, my, mz
 
 
 @njit(cache=True)
@@ -230,18 +225,12 @@ def derivative_into(x, u, p, wind, out):
 
     # Lift and drag act in the stability frame: rotate by α into body axes.
     sa, ca = math.sin(alpha), math.cos(alpha)
-    force = np.empty(3)
-    moment = np.empty(3)
-    force[0] = -drag * ca + lift * sa + thrust(p, va, dt)
-    force[1] = side
-    force[2] = -drag * sa - lift * ca
-    moment[0] = roll
-    moment[1] = pitch
-    moment[2] = yaw
-    _ground_contact(x, p, force, moment, dr)
+    fx, fy, fz, mx, my, mz = _ground_contact(
+        x, p, -drag * ca + lift * sa + thrust(p, va, dt), side, -drag * sa - lift * ca,
+        roll, pitch, yaw, dr)
 
-    rigid_body_derivative(x, force, moment, p[_pi.I_MASS], p[_pi.I_JX], p[_pi.I_JY],
-                          p[_pi.I_JZ], p[_pi.I_JXZ], out)
+    rigid_body_derivative_xyz(x, fx, fy, fz, mx, my, mz, p[_pi.I_MASS], p[_pi.I_JX],
+                              p[_pi.I_JY], p[_pi.I_JZ], p[_pi.I_JXZ], out)
     out[DELTA_E] = _actuator_rate(x[DELTA_E], u[IN_ELEVATOR], -max_e, max_e,
                                   p[_pi.I_TAU_E], p[_pi.I_RATE_E])
     out[DELTA_A] = _actuator_rate(x[DELTA_A], u[IN_AILERON], -max_a, max_a,
