@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from numba import njit
 
 from autopilot.flight import FlightController, flight_param_groups
 from autopilot.flight.estimator import TruthEstimator, make_estimator
@@ -44,7 +43,6 @@ from autopilot.traffic import TrafficFeed, TrafficTable
 from sim.airframe import get_airframe
 from sim.errors import SimConfigError
 from sim.geodesy import GeodeticPoint
-from sim.integrate import rk4_into
 from sim.rigid_body import PD, PE, PN, QW, QZ, U, W, air_velocity_body
 from sim.rotations import quat_to_dcm
 from sim.sensors import Baro, BaroConfig, Gps, GpsConfig, Imu, ImuConfig, Mag, MagConfig
@@ -294,17 +292,6 @@ def parse_wind(spec: str, frame: str = "heli", altitude: float = 10.0) -> WindCo
         except ValueError:
             raise SimConfigError("wind", f"{part!r}: values must be numbers") from None
     return WindConfig(steady=steady, gusts=tuple(gusts), turbulence=turbulence)
-
-
-@njit
-def _advance(deriv_into, x, u, p, winds, dt, work):
-    """RK4 steps of ``dt`` on ``x`` in place, one per row of ``winds``, in one compiled call.
-
-    One call per control period instead of one per physics step: dispatching a
-    compiled derivative from Python costs more than the step itself.
-    """
-    for k in range(winds.shape[0]):
-        rk4_into(deriv_into, x, u, p, winds[k], dt, work, x)
 
 
 class SimulatedLoop:
@@ -638,8 +625,9 @@ class Runner(SimulatedLoop):
             for k in range(self.substeps):
                 winds[k] = self.wind.update(self.dt_physics, vehicle.state)
             self._wind_now = winds[-1].copy()
-            _advance(self.airframe.derivative_into, vehicle.state, self._u, vehicle.packed,
-                     winds, self.dt_physics, self._work)
+            # one compiled call per period: dispatching per physics step costs more
+            self.airframe.advance(vehicle.state, self._u, vehicle.packed, winds, self.dt_physics,
+                                  self._work)
             self.finish_period()
 
     def control(self) -> None:

@@ -42,6 +42,9 @@ class Airframe:
     derivative_into : numba function
         The same, writing into a given array: ``f(x, u, p, wind, out)`` (what the
         integrator calls, so a step allocates nothing).
+    advance : numba function
+        ``advance(x, u, p, winds, dt, work)``: one RK4 step of ``dt`` in place per row of
+        ``winds``, the hot loop of a runner (see `sim.helicopter.model.advance`).
     params_type : type
         Dataclass of physical parameters; ``params_type()`` is the default set.
     pack : callable
@@ -56,6 +59,7 @@ class Airframe:
     input_limits: tuple[tuple[float, float], ...]
     derivative: Any
     derivative_into: Any
+    advance: Any
     params_type: type
     pack: Callable[[Any], np.ndarray]
     initial_state: Callable[..., np.ndarray]

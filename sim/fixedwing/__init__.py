@@ -18,7 +18,7 @@ import numpy as np
 
 from sim.airframe import Airframe
 from sim.fixedwing.derivatives import DimensionalDerivatives, aero_derivatives
-from sim.fixedwing.model import ACTUATOR_STATE_NAMES, INPUT_NAMES, derivative, derivative_into
+from sim.fixedwing.model import ACTUATOR_STATE_NAMES, INPUT_NAMES, advance, derivative, derivative_into
 from sim.fixedwing.params import FixedWingParams, pack
 from sim.fixedwing.trim import Trim, ground_state, trim_level, trim_turn
 from sim.rigid_body import RIGID_STATE_NAMES
@@ -63,6 +63,7 @@ AIRFRAME = Airframe(
                   (0.0, 1.0)),
     derivative=derivative,
     derivative_into=derivative_into,
+    advance=advance,
     params_type=FixedWingParams,
     pack=pack,
     initial_state=initial_state,

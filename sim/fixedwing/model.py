@@ -31,6 +31,7 @@ from numba import njit
 from sim.fixedwing import params as _pi
 from sim.rigid_body import N_RIGID, PD, QW, U, V, W, P, Q, R
 from sim.rigid_body import air_velocity_body, rigid_body_derivative_xyz
+from sim.integrate import rk4_into
 from sim.rotations import dcm_elements
 
 __all__ = [
@@ -247,3 +248,14 @@ def derivative(x, u, p, wind):
     out = np.empty(N_STATES)
     derivative_into(x, u, p, wind, out)
     return out
+
+
+@njit
+def advance(x, u, p, winds, dt, work):
+    """RK4 steps of ``dt`` on ``x`` in place, one per row of ``winds`` (``work``: (5, nx)).
+
+    The derivative is called by name, not passed in: a call from Python then types
+    plain arrays only, where handing a compiled function over costs more than a step.
+    """
+    for k in range(winds.shape[0]):
+        rk4_into(derivative_into, x, u, p, winds[k], dt, work, x)

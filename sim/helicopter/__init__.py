@@ -18,7 +18,8 @@ from sim.airframe import Airframe
 from sim.errors import SimConfigError
 from sim.helicopter.model import (
     A_S, B_S, COL, INPUT_NAMES, LAT, LON, N_INPUTS, N_SERVOS, N_STATES, PED, R_FB, SERVO_COL,
-    SERVO_LAT, SERVO_LON, SERVO_PED, SERVO_POS, SERVO_RATE, STATE_NAMES, STICK_LIMIT, derivative, derivative_into,
+    SERVO_LAT, SERVO_LON, SERVO_PED, SERVO_POS, SERVO_RATE, STATE_NAMES, STICK_LIMIT, advance, derivative,
+    derivative_into,
     servo_positions,
 )
 from sim.helicopter.params import (
@@ -74,6 +75,7 @@ AIRFRAME = Airframe(
     input_limits=tuple((-STICK_LIMIT, STICK_LIMIT) for _ in INPUT_NAMES),
     derivative=derivative,
     derivative_into=derivative_into,
+    advance=advance,
     params_type=HelicopterParams,
     pack=pack,
     initial_state=initial_state,

@@ -62,6 +62,7 @@ from sim.rigid_body import (
     N_RIGID, P, PD, Q, QW, QZ, R, RIGID_STATE_NAMES, U, V, W, air_velocity_body,
     rigid_body_derivative,
 )
+from sim.integrate import rk4_into
 from sim.rotations import quat_to_dcm
 
 __all__ = [
@@ -243,3 +244,14 @@ def derivative(x, u, p, wind):
     out = np.empty(N_STATES)
     derivative_into(x, u, p, wind, out)
     return out
+
+
+@njit
+def advance(x, u, p, winds, dt, work):
+    """RK4 steps of ``dt`` on ``x`` in place, one per row of ``winds`` (``work``: (5, nx)).
+
+    The derivative is called by name, not passed in: a call from Python then types
+    plain arrays only, where handing a compiled function over costs more than a step.
+    """
+    for k in range(winds.shape[0]):
+        rk4_into(derivative_into, x, u, p, winds[k], dt, work, x)
