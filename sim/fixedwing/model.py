@@ -252,10 +252,6 @@ def derivative(x, u, p, wind):
 
 @njit
 def advance(x, u, p, winds, dt, work):
-    """RK4 steps of ``dt`` on ``x`` in place, one per row of ``winds`` (``work``: (5, nx)).
-
-    The derivative is called by name, not passed in: a call from Python then types
-    plain arrays only, where handing a compiled function over costs more than a step.
-    """
+    """The plane's twin of `sim.helicopter.model.advance` (why it is per airframe: there)."""
     for k in range(winds.shape[0]):
         rk4_into(derivative_into, x, u, p, winds[k], dt, work, x)
