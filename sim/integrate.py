@@ -23,7 +23,9 @@ from sim.rotations import normalize_quat
 __all__ = ["rk4_step", "rk4_step_batch", "rk4_step_batch_parallel", "rk4_into"]
 
 
-@njit
+# Inlined into its callers: a caller naming the derivative (an airframe's ``advance``)
+# then calls it statically, so numba can cache the caller; passed as a value it cannot.
+@njit(inline="always")
 def rk4_into(deriv, x, u, p, wind, dt, work, out):
     """One RK4 step from ``x`` into ``out`` (may be ``x`` itself); ``work`` is (5, nx)."""
     n = x.shape[0]

@@ -250,7 +250,7 @@ def derivative(x, u, p, wind):
     return out
 
 
-@njit
+@njit(cache=True)
 def advance(x, u, p, winds, dt, work):
     """The plane's twin of `sim.helicopter.model.advance` (why it is per airframe: there)."""
     for k in range(winds.shape[0]):

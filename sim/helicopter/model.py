@@ -246,12 +246,13 @@ def derivative(x, u, p, wind):
     return out
 
 
-@njit
+@njit(cache=True)
 def advance(x, u, p, winds, dt, work):
     """RK4 steps of ``dt`` on ``x`` in place, one per row of ``winds`` (``work``: (5, nx)).
 
     The derivative is called by name, not passed in: a call from Python then types
-    plain arrays only, where handing a compiled function over costs more than a step.
+    plain arrays only (handing a compiled function over costs more than a step), and
+    the compiled code is cached on disk rather than compiled in every process.
     """
     for k in range(winds.shape[0]):
         rk4_into(derivative_into, x, u, p, winds[k], dt, work, x)
