@@ -167,16 +167,18 @@ class ActuatorCommand:
 
     def pwm(self) -> tuple[int, ...]:
         """Servo pulse widths (µs) as SERVO_OUTPUT_RAW reports them."""
-        return tuple(pwm_from_normalised(v, n in _UNIPOLAR) for v, n in zip(self.channels, self.names))
+        # The log takes this every period: a list, not a generator, and no per-call lookups.
+        return tuple([pwm_from_normalised(v, n in _UNIPOLAR) for v, n in zip(self.channels, self.names)])
 
 
 def pwm_from_normalised(value: float, unipolar: bool = False) -> int:
     """1000…2000 µs for ``value`` in 0…1 (unipolar) or −1…1."""
     if not math.isfinite(value):
         return 0
+    # Comparisons rather than min/max: called for every channel every period.
     if unipolar:
-        return int(round(1000 + 1000 * min(1.0, max(0.0, value))))
-    return int(round(1500 + 500 * min(1.0, max(-1.0, value))))
+        return int(round(1000 + 1000 * (1.0 if value > 1.0 else (0.0 if value < 0.0 else value))))
+    return int(round(1500 + 500 * (1.0 if value > 1.0 else (-1.0 if value < -1.0 else value))))
 
 
 def _finite(*values: float) -> bool:

@@ -170,10 +170,13 @@ class OnboardLogger:
                     math.degrees(targets[2]), math.degrees(nav.rates[2]), ped,
                     100.0 * accel_up_target, 100.0 * _vertical_accel(nav, accel), pilot.throttle_fraction(),
                     0.0)
-        w.write("IMU", now, 0, *(float(g) for g in gyro), *(float(a) for a in accel), 0, 0, 25.0, 1, 1,
-                int(round(1.0 / fc.dt)) if fc.dt > 0 else 0, int(round(1.0 / fc.dt)) if fc.dt > 0 else 0)
-        pwm = list(fc.output.pwm())[:RCOU_CHANNELS]
-        w.write("RCOU", now, *(pwm + [0] * (RCOU_CHANNELS - len(pwm))))
+        rate = int(round(1.0 / fc.dt)) if fc.dt > 0 else 0
+        w.write("IMU", now, 0, float(gyro[0]), float(gyro[1]), float(gyro[2]),
+                float(accel[0]), float(accel[1]), float(accel[2]), 0, 0, 25.0, 1, 1, rate, rate)
+        pwm = fc.output.pwm()
+        if len(pwm) != RCOU_CHANNELS:
+            pwm = (tuple(pwm) + (0,) * RCOU_CHANNELS)[:RCOU_CHANNELS]
+        w.write("RCOU", now, *pwm)
         if sysid.active:
             s = sysid
             w.write("SIDD", now, s.time, s.sample, s.frequency, *(math.degrees(g) for g in gyro),
@@ -232,11 +235,17 @@ def _vertical_accel(nav, accel) -> float:
 def _clamp_int(value: float, lo: int, hi: int) -> int:
     if not math.isfinite(value):
         return 0
-    return int(min(hi, max(lo, round(value))))
+    v = round(value)
+    return int(hi if v > hi else (lo if v < lo else v))
 
 
 def _cdeg(angle: float) -> int:
-    return _clamp_int(math.degrees(angle) * 100.0, *_INT16)
+    # Inlined _clamp_int to int16: four of these per period.
+    x = math.degrees(angle) * 100.0
+    if not math.isfinite(x):
+        return 0
+    v = round(x)
+    return int(32767 if v > 32767 else (-32768 if v < -32768 else v))
 
 
 def _cdeg_heading(angle: float) -> int:

@@ -139,6 +139,10 @@ class Imu:
         self._noise = NormalStream(seed)
         self._clock = SampleClock(self.config.rate)
         c, z = self.config, self._noise.next
+        # Per-sample white-noise σ (gyro, accel) and bias-walk steps (gyro, accel): fixed by the rate.
+        period = self._clock.period
+        self._scales = (c.gyro_noise_density / math.sqrt(period), c.accel_noise_density / math.sqrt(period),
+                        c.gyro_bias_random_walk * math.sqrt(period), c.accel_bias_random_walk * math.sqrt(period))
         self.gyro_bias = [c.gyro_bias_sigma * z() for _ in range(3)]
         self.accel_bias = [c.accel_bias_sigma * z() for _ in range(3)]
         self._last: ImuReading | None = None
@@ -151,6 +155,8 @@ class Imu:
         # Random but fixed phases per axis: the axes do not vibrate in lockstep.
         self._phases = [2.0 * math.pi * extra.rng.random() for _ in range(6)] if self._vibrating else []
         self._drifting = any(c.gyro_bias_drift) or any(c.accel_bias_drift)
+        self._realism = self._gyro_gm is not None or self._accel_gm is not None or self._vibrating \
+            or self._drifting
 
     def read(self, time: float, state: Any, state_dot: Any) -> ImuReading:
         """Reading at ``time`` (s) from the true state and its time derivative.
@@ -177,19 +183,18 @@ class Imu:
             fy += rd * rx - pd * rz + r * cx - p * cz
             fz += pd * ry - qd * rx + p * cy - q * cx
         period = self._clock.period
-        sg = c.gyro_noise_density / math.sqrt(period)
-        sa = c.accel_noise_density / math.sqrt(period)
+        sg, sa, kg, ka = self._scales
         gb, ab = self.gyro_bias, self.accel_bias
         gr, ar = c.gyro_range, c.accel_range
-        gyro = [x + gb[i] + sg * z() for i, x in enumerate((p, q, r))]
-        accel = [x + ab[i] + sa * z() for i, x in enumerate((fx, fy, fz))]
-        if self._gyro_gm is not None or self._accel_gm is not None or self._vibrating or self._drifting:
+        # Written out per axis (not comprehensions): this runs at the IMU rate.
+        # The draw order (gyro x, y, z, then accel x, y, z) is the seeded stream's.
+        gyro = [p + gb[0] + sg * z(), q + gb[1] + sg * z(), r + gb[2] + sg * z()]
+        accel = [fx + ab[0] + sa * z(), fy + ab[1] + sa * z(), fz + ab[2] + sa * z()]
+        if self._realism:
             self._add_realism(time, period, gyro, accel)
-        gyro = tuple(_clip(x, gr) for x in gyro)
-        accel = tuple(_clip(x, ar) for x in accel)
+        gyro = (_clip(gyro[0], gr), _clip(gyro[1], gr), _clip(gyro[2], gr))
+        accel = (_clip(accel[0], ar), _clip(accel[1], ar), _clip(accel[2], ar))
         # Bias random walk over one sample period, for the next sample.
-        kg = c.gyro_bias_random_walk * math.sqrt(period)
-        ka = c.accel_bias_random_walk * math.sqrt(period)
         for i in range(3):
             gb[i] += kg * z()
             ab[i] += ka * z()

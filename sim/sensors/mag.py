@@ -140,6 +140,8 @@ class Mag:
         self._noise = NormalStream(seed)
         self._clock = SampleClock(c.rate)
         self._last: MagReading | None = None
+        self._hard_iron_ramp = any(c.hard_iron_rate)
+        self._anomaly = any(c.anomaly_field)
 
     def read(self, time: float, state: Any) -> MagReading:
         """Reading at ``time`` (s); the held sample between samples."""
@@ -150,13 +152,16 @@ class Mag:
         rot = body_to_ned_matrix(s[QW], s[QW + 1], s[QW + 2], s[QW + 3])
         bn, be, bd = self.field_ned
         hi = c.hard_iron
-        if any(c.hard_iron_rate) and time > c.hard_iron_ramp_start:
+        if self._hard_iron_ramp and time > c.hard_iron_ramp_start:
             ramp = time - c.hard_iron_ramp_start
             hi = tuple(h + rate * ramp for h, rate in zip(hi, c.hard_iron_rate))
-        if any(c.anomaly_field):
+        if self._anomaly:
             an, ae, ad = anomaly_field_ned(c, (s[PN], s[PN + 1], s[PN + 2]))
             bn, be, bd = bn + an, be + ae, bd + ad
         # Body field = Rᵀ B_ned (columns of R).
-        field = tuple(rot[0][i] * bn + rot[1][i] * be + rot[2][i] * bd + hi[i] + c.noise * z() for i in range(3))
+        r0, r1, r2 = rot
+        field = (r0[0] * bn + r1[0] * be + r2[0] * bd + hi[0] + c.noise * z(),
+                 r0[1] * bn + r1[1] * be + r2[1] * bd + hi[1] + c.noise * z(),
+                 r0[2] * bn + r1[2] * be + r2[2] * bd + hi[2] + c.noise * z())
         self._last = MagReading(time, field)
         return self._last

@@ -122,7 +122,8 @@ class WindField:
         taken relative to the steady wind (the air mass the gust is frozen in).
         """
         dt = self.dt if dt is None else dt
-        check_positive("dt", dt)
+        if not (isinstance(dt, float) and 0.0 < dt < math.inf):  # the full check only when in doubt
+            check_positive("dt", dt)
         airspeed = self._airspeed(state) if self._needs_airspeed else None
         for g in self._gusts:
             g.update(dt, airspeed)
@@ -146,7 +147,14 @@ class WindField:
         return float(speed) if self.n is None else speed
 
     def _compose(self) -> np.ndarray:
-        shape = (6,) if self.n is None else (self.n, 6)
+        if self.n is None:
+            # One vehicle, every physics step: plain floats, one array at the end.
+            out = self._steady_list + ([0.0, 0.0, 0.0] if self._turbulence is None
+                                       else self._turbulence.value.tolist())
+            for g in self._gusts:
+                out[g.index] += float(g.value)
+            return np.array(out)
+        shape = (self.n, 6)
         out = np.zeros(shape)
         out[..., 0:3] = self._steady
         if self._turbulence is not None:

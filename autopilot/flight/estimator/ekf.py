@@ -95,6 +95,13 @@ WIND_UNKNOWN = 5.0          # m/s, 1σ of the wind states while they are not in 
 FIX_FRESH = 0.3             # s: a position fused this recently means GPS is aiding (5 Hz fixes)
 AID_PERIOD = 2.0 * FILTER_TC  # s between rotor-airspeed fusions: its error is correlated over its filter
 
+# Flat indices of F's time-varying blocks, in the order _predict writes them:
+# δθ/δb_g, δv/δθ, δv/δb_a (row-major 3 × 3 each), then the diagonal of δp/δv.
+_F_INDEX = np.array([(r0 + i) * N + c0 + j for r0, c0 in ((ATT, BG), (VEL, ATT), (VEL, BA))
+                     for i in range(3) for j in range(3)] + [(POS + i) * N + VEL + i for i in range(3)])
+
+_HEALTHY = Health(True, True, "")  # immutable: one instance serves every healthy frame
+
 # MAV_SEVERITY for the queued events (the controller forwards them as STATUSTEXT).
 _WARNING, _INFO = 4, 6
 
@@ -250,8 +257,9 @@ class ErrorStateEkf:
         self.P = np.zeros((N, N))
         self._F = np.eye(N)
         self._F[POS:POS + 3, VEL:VEL + 3] = 0.0  # filled with dt per step
-        self._q_diag = np.zeros(N)
-        self._q_dt = None
+        self._F_flat = self._F.reshape(-1)       # a view: F's blocks written by flat index
+        self._q_params = None
+        self._q_density = np.zeros((N, N))
         self._origin: GeoReference | None = None
         self._time: float | None = None
         self._init_start: float | None = None
@@ -414,31 +422,33 @@ class ErrorStateEkf:
             v[i] += a[i] * dt
         self.q = quat_integrate(self.q, w[0], w[1], w[2], dt)
         # Error dynamics: δθ̇ = −R δb_g, δv̇ = −[f_n×] δθ − R δb_a, δṗ = δv.
+        # F is I plus these blocks, written in one call at their flat indices (the
+        # numpy slicing per block cost more than the product itself).
+        n0, n1, n2 = -dt * fn[0], -dt * fn[1], -dt * fn[2]
+        rdt = [-dt * x for x in r]
+        self._F_flat[_F_INDEX] = rdt + [0.0, -n2, n1, n2, 0.0, -n0, -n1, n0, 0.0] + rdt + [dt, dt, dt]
         F = self._F
-        rm = np.array(r).reshape(3, 3)
-        F[ATT:ATT + 3, BG:BG + 3] = -dt * rm
-        F[VEL:VEL + 3, ATT:ATT + 3] = -dt * skew(fn)
-        F[VEL:VEL + 3, BA:BA + 3] = -dt * rm
-        F[POS, VEL] = F[POS + 1, VEL + 1] = F[POS + 2, VEL + 2] = dt
-        if dt != self._q_dt:
-            self._q_dt = dt
-            self._q_diag = self._process_noise(dt)
         P = F @ self.P @ F.T
-        P[np.diag_indices(N)] += self._q_diag
+        # Process noise: diagonal, density × dt (adding the zeros elsewhere is exact).
+        P += self._noise_densities() * dt
         if self._wind_active:
             P[WIND, WIND] += self._wind_q * dt
             P[WIND + 1, WIND + 1] += self._wind_q * dt
-        self.P = 0.5 * (P + P.T)
+        P += P.T  # numpy buffers the overlapping transpose
+        P *= 0.5
+        self.P = P
 
-    def _process_noise(self, dt) -> np.ndarray:
-        """Diagonal of the discrete process noise for a step of ``dt`` (noise densities × dt)."""
+    def _noise_densities(self) -> np.ndarray:
+        """Diagonal matrix of the process-noise densities (variance per second), cached per parameter set."""
         k = self._p.value
-        q = np.zeros(N)
-        q[ATT:ATT + 3] = k.gyr_pnoise ** 2 * dt
-        q[VEL:VEL + 3] = k.acc_pnoise ** 2 * dt
-        q[BG:BG + 3] = k.gbias_pnoise ** 2 * dt
-        q[BA:BA + 3] = k.abias_pnoise ** 2 * dt
-        return q
+        if k is not self._q_params:
+            q = np.zeros(N)
+            q[ATT:ATT + 3] = k.gyr_pnoise ** 2
+            q[VEL:VEL + 3] = k.acc_pnoise ** 2
+            q[BG:BG + 3] = k.gbias_pnoise ** 2
+            q[BA:BA + 3] = k.abias_pnoise ** 2
+            self._q_params, self._q_density = k, np.diag(q)
+        return self._q_density
 
     # -- measurement updates --------------------------------------------------------
     def _fuse_rows(self, rows, innovations, variances, gate) -> tuple[np.ndarray | None, float]:
@@ -448,25 +458,38 @@ class ErrorStateEkf:
         is rejected when any component fails its gate (a glitching receiver is
         usually wrong in every axis), and the largest test ratio is returned.
         """
+        # Rows are sparse (mostly one state): work on P's columns, not dense h·P·hᵀ.
         P = self.P
         ratio = 0.0
+        gate2 = gate * gate
         for (idx, vals), y, r in zip(rows, innovations, variances):
-            h = np.zeros(N)
-            h[list(idx)] = vals
-            s = float(h @ P @ h) + r
-            ratio = max(ratio, y * y / (gate * gate * s))
+            if len(idx) == 1:
+                s = float(P[idx[0], idx[0]]) * vals[0] * vals[0] + r
+            else:
+                sub = P[np.ix_(idx, idx)]
+                s = float(np.dot(vals, sub @ vals)) + r
+            ratio = max(ratio, y * y / (gate2 * s))
         if ratio > 1.0:
             return None, ratio
+        P = P.copy()
         dx = np.zeros(N)
         for (idx, vals), y, r in zip(rows, innovations, variances):
-            h = np.zeros(N)
-            h[list(idx)] = vals
-            ph = P @ h
-            s = float(h @ ph) + r
+            if len(idx) == 1:
+                i, v = idx[0], vals[0]
+                ph = P[:, i] * v
+                s = float(ph[i] * v) + r
+                hdx = float(dx[i] * v)
+            else:
+                cols = list(idx)
+                ph = P[:, cols] @ vals
+                s = float(np.dot(ph[cols], vals)) + r
+                hdx = float(np.dot(dx[cols], vals))
             k = ph / s
-            dx += k * (y - float(h @ dx))
-            P = P - np.outer(k, ph)
-        self.P = 0.5 * (P + P.T)
+            dx += k * (y - hdx)
+            P -= k[:, None] * ph
+        P += P.T
+        P *= 0.5
+        self.P = P
         return dx, ratio
 
     def _fuse_gps_rows(self, rows, innovations, variances, gate, interval) -> tuple[np.ndarray | None, float]:
@@ -478,18 +501,20 @@ class ErrorStateEkf:
         # The rotor airspeed is compared with the *filtered* velocity estimate: a
         # correction is an error the estimate had all along, so it moves the
         # filtered copy too (else the same error would be corrected again each fusion).
+        d = dx.tolist()
         if self._rotor.running:
-            self._rotor.shift_velocity(rotate_inverse(dcm_from_quat(self.q), dx[VEL:VEL + 3]))
-        dq = quat_from_rotation_vector(float(dx[0]), float(dx[1]), float(dx[2]))
+            self._rotor.shift_velocity(rotate_inverse(dcm_from_quat(self.q), d[VEL:VEL + 3]))
+        dq = quat_from_rotation_vector(d[0], d[1], d[2])
         self.q = quat_normalise(quat_multiply(dq, self.q))  # global (NED) error: left product
+        v, p, bg, ba = self.v, self.p, self.bg, self.ba
         for i in range(3):
-            self.v[i] += float(dx[VEL + i])
-            self.p[i] += float(dx[POS + i])
-            self.bg[i] = min(MAX_GYRO_BIAS, max(-MAX_GYRO_BIAS, self.bg[i] + float(dx[BG + i])))
-            self.ba[i] = min(MAX_ACCEL_BIAS, max(-MAX_ACCEL_BIAS, self.ba[i] + float(dx[BA + i])))
+            v[i] += d[VEL + i]
+            p[i] += d[POS + i]
+            bg[i] = min(MAX_GYRO_BIAS, max(-MAX_GYRO_BIAS, bg[i] + d[BG + i]))
+            ba[i] = min(MAX_ACCEL_BIAS, max(-MAX_ACCEL_BIAS, ba[i] + d[BA + i]))
         if self._wind_active:
-            self.wind[0] += float(dx[WIND])
-            self.wind[1] += float(dx[WIND + 1])
+            self.wind[0] += d[WIND]
+            self.wind[1] += d[WIND + 1]
 
     def _fuse_level(self, gyro, accel, noise) -> None:
         """Alignment: the specific force of an unaccelerated vehicle is −g (tilt and accel bias).
@@ -749,7 +774,7 @@ class ErrorStateEkf:
             return Health(False, False, "waiting for valid IMU data")
         if self._imu_bad_since is not None and t - self._imu_bad_since > IMU_TIMEOUT:
             return Health(False, False, "IMU data invalid")
-        if not np.all(np.isfinite(self.P)):
+        if not np.isfinite(self.P).all():
             return Health(False, False, f"{self.kind} covariance not finite")
         if t - self._align_start < ALIGN_TIME:
             return Health(False, False, "attitude aligning")
@@ -763,7 +788,7 @@ class ErrorStateEkf:
             sd = self._position_sd()
             if sd > self._p.value.dr_pos_max:
                 return Health(True, False, f"GPS lost: dead-reckoning position uncertain ({sd:.0f} m)")
-        return Health(True, True, "")
+        return _HEALTHY
 
     def _report(self) -> EstimatorReport:
         health = self._state.health
