@@ -78,7 +78,7 @@ def _refused(doc, field, words=()):
 def test_bad_scenarios_are_refused_naming_the_field(staircase_doc, edit, field, words):
     doc = copy.deepcopy(staircase_doc)
     edit(doc)
-    _refused(doc, field, words)
+    assert field in _refused(doc, field, words)
 
 
 def _small_route(ceiling):
@@ -104,10 +104,10 @@ def test_a_route_under_the_terrain_is_refused():
 def test_unknown_route_and_terrain_fields_are_refused():
     doc = _small_route(600.0)
     doc["reference"]["route"]["clearance"] = 50.0
-    _refused(doc, "reference.route.clearance", ["unknown field"])
+    assert "clearance" in _refused(doc, "reference.route.clearance", ["unknown field"])
     doc = _small_route(600.0)
     doc["reference"]["terrain"]["config"]["hills"] = 3
-    _refused(doc, "reference.terrain.config.hills", ["unknown field"])
+    assert "hills" in _refused(doc, "reference.terrain.config.hills", ["unknown field"])
 
 
 def test_gcs_bench_refuses_a_bad_scenario_with_one_line(tmp_path, staircase_doc, capsys):
