@@ -13,6 +13,9 @@ plant input is ``u = S_in·w`` and the output ``y = P_in·w``.
 * :func:`rate_loop_gain`: ``KV`` by a stated rule (below), not by tuning to a run;
 * :func:`inner_plant` / :func:`inner_sensitivity`: ``P_in`` and ``S_in``;
 * :func:`inner_weight`: the uncertainty weight carried over to ``P_in`` (see there);
+* :func:`cascade_plant`: the rule's gain and what the outer design is given (``P_in``,
+  ``Ŵ2·S_in``, ``S_in``); :func:`inner_feedforward`: the climb-rate feed-forward
+  re-derived on ``P_in`` (``gcs.verify.design`` and ``gcs synth --rate-loop`` both);
 * :func:`input_loop` / :func:`discrete_loops`: the whole law's loop broken at the plant
   input, ``L_u = (K + KV·s)·P``, continuous and at the on-board rate (what margins and
   robust stability are judged on), and the 100 Hz ``P_in``.
@@ -36,10 +39,12 @@ import control as ct
 
 from ._lti import as_tf, hinf_norm, siso_check
 from .errors import SynthesisError
+from .feedforward import rate_feedforward
 from .weights import minimum_phase
 
-__all__ = ["RateLoop", "rate_loop_gain", "inner_plant", "inner_sensitivity", "inner_weight",
-           "rate_model", "input_loop", "discrete_loops"]
+__all__ = ["RateLoop", "CascadePlant", "rate_loop_gain", "cascade_plant", "inner_feedforward",
+           "inner_plant", "inner_sensitivity", "inner_weight", "rate_model", "input_loop",
+           "discrete_loops"]
 
 PHASE_MARGIN_MIN = 60.0     # deg, rule (ii)
 INNER_RS_MAX = 0.5          # ‖Ŵ2 T_in‖∞, rule (iii)
@@ -193,6 +198,34 @@ def rate_loop_gain(plant, W2hat=None, integrator=0.0, phase_margin_min=PHASE_MAR
     binding = ("bandwidth" if abs(wc - bandwidth) <= 1e-3 * bandwidth else
                "phase margin" if pm < phase_margin_min + 0.5 else "robust stability")
     return RateLoop(float(lo), wc, pm, rs, bandwidth, binding)
+
+
+@dataclass(frozen=True)
+class CascadePlant:
+    """The inner loop chosen and what it leaves the outer design: ``rate`` (the
+    :class:`RateLoop`), ``plant`` ``P_in``, ``weight`` ``Ŵ2·S_in`` and ``sensitivity`` ``S_in``."""
+
+    rate: RateLoop
+    plant: object
+    weight: object
+    sensitivity: object
+
+
+def cascade_plant(plant, W2hat, integrator=0.0):
+    """:func:`rate_loop_gain` on ``plant`` and ``W2hat``, then ``P_in``, ``Ŵ2_in``, ``S_in`` at that KV."""
+    rl = rate_loop_gain(plant, W2hat, integrator=integrator)
+    return CascadePlant(rl, inner_plant(plant, rl.kv), inner_weight(W2hat, plant, rl.kv),
+                        inner_sensitivity(plant, rl.kv))
+
+
+def inner_feedforward(plant, kv):
+    """The feed-forward ``F`` of ``u = K e + F ṙ + KV (ṙ − ẏ)`` holding the reference's rate.
+
+    ``P_in``'s inverse velocity gain less the ``KV`` the law already feeds on ``ṙ``; the
+    inner loop moved the model's (stand-in) integrator, so it is P_in's slowest pole."""
+    P_in = inner_plant(plant, kv)
+    slow = float(np.min(np.abs(ct.poles(P_in))))
+    return rate_feedforward(P_in, integrator=slow) - kv
 
 
 def input_loop(plant, controller, kv):

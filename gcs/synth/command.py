@@ -29,6 +29,14 @@ to be exported on the nonlinear plane with the paper's gust and altitude noise
 (`gcs.synth.nonlinear`; limits ``--delta`` m and the elevator's travel, or the
 ``--nl-*`` options); for other loops the report says why it is not applicable.
 
+``--rate-loop`` (plane-altitude, ``hinf|h2|mixed``): the cascade law
+``u = K e + F·ṙ + KV·(ṙ − ẏ)`` of `gcs.synth.cascade`, as ``gcs.verify.design`` builds
+it: ``SSC_KV`` by ``rate_loop_gain``'s rule (printed with its inner crossover, phase
+margin and ``‖Ŵ2·T_in‖∞``, and reported as the ``rate_loop_*`` checks), the outer
+controller designed on ``P_in = P/(1 + KV·s·P)`` with the weight ``Ŵ2·|S_in|``, the
+feed-forward (``--feedforward``) re-derived on ``P_in``, and the gate (nonlinear check
+included) judging the whole law; exported with ``SSC_KV`` inside the checksum.
+
 ``--method cascade``: PID loops from inside out (`gcs.synth.pid`) for ``--vehicle
 heli`` (rate → angle → velocity → position of ``--axis``) or ``plane`` (pitch rate →
 pitch → altitude), the model file the innermost (rate) loop's, ``--stage-model
@@ -47,8 +55,9 @@ import control as ct
 
 from .discretize import discretize_controller, discretize_plant
 from .errors import GateFailure, SynthesisError
-from .export import controller_params, export_pid, format_params
+from .export import controller_params, export_controller, export_pid, format_params
 from .feedforward import effort_limited_share, rate_feedforward
+from .cascade import INNER_RS_MAX, PHASE_MARGIN_MIN, cascade_plant, inner_feedforward
 from .gate import Check, GateReport, GateSpec, verify_design
 from .h2 import h2_tracking
 from .hinf import hinf_mixsyn
@@ -119,6 +128,9 @@ def add_parser(subparsers):
                         "specifications it is sufficient for are gated directly)")
     p.add_argument("--feedforward", action="store_true",
                    help="plane-altitude: also the climb-rate feed-forward SSC_FF (2-DOF)")
+    p.add_argument("--rate-loop", action="store_true",
+                   help="plane-altitude, hinf|h2|mixed: the cascade law, an inner climb-rate loop "
+                        "SSC_KV by its rule, the controller designed on the inner-loop-closed plant")
     p.add_argument("--dt", type=float, default=None, help="on-board sample time (s)")
     p.add_argument("--order", type=int, default=None, help="reduced controller order")
     p.add_argument("--crossover", type=float, default=None,
@@ -214,13 +226,13 @@ def _w3(args):
     return args.w3 * ct.tf([1.0 / a, 1.0], [1.0 / (args.w3_rise * a), 1.0])
 
 
-def _integrator(plant):
+def _integrator(plant, option="--feedforward", why="a climb-rate feed-forward inverts its velocity gain"):
     """Where the plant's integrator (or the slow stand-in pole of one) sits, as ``velocity_gain`` wants it."""
     poles = ct.poles(plant)
     real = poles[np.abs(poles.imag) < 1e-9].real
     if real.size == 0 or np.min(np.abs(real)) > 0.2:
-        raise SynthesisError("--feedforward needs a plant that integrates (a pole at or near the "
-                             "origin, within 0.2 rad/s): a climb-rate feed-forward inverts its velocity gain")
+        raise SynthesisError(f"{option} needs a plant that integrates (a pole at or near the "
+                             f"origin, within 0.2 rad/s): {why}")
     return float(-real[np.argmin(np.abs(real))])
 
 
@@ -235,8 +247,19 @@ def _robust(args, model, dt, slot, umin, umax, nonlinear):
         raise SynthesisError(f"--feedforward: the {slot.prefix} slot has no feed-forward gain")
     s = ct.tf("s")
     G_R = model.g_r if model.g_r is not None else 1 / (s / 50 + 1) ** 2
-    Ps, hbar, delta = model.plant * lam, args.hbar * lam, args.delta * lam
-    fw = franchek_weights(Ps, model.w2hat, G_R, args.kappa, delta, hbar,
+    cp, kv, rate_info = None, None, ""
+    P_design, W_design = model.plant, model.w2hat
+    if args.rate_loop:
+        # the inner loop first (gcs.synth.cascade's rule), then the outer design on what it leaves
+        cp = cascade_plant(model.plant, model.w2hat, integrator=_integrator(
+            model.plant, "--rate-loop", "the rate loop's rule tells the attitude-loop pole from it"))
+        rl, kv = cp.rate, cp.rate.kv
+        P_design, W_design = cp.plant, cp.weight
+        rate_info = (f"rate loop SSC_KV {kv:.4g} rad per m/s ({rl.binding} binds): inner crossover "
+                     f"{rl.crossover:.4g} rad/s (<= {rl.bandwidth:.4g}), phase margin "
+                     f"{rl.phase_margin:.1f} deg, ||W2hat T_in||inf {rl.robust:.3g}\n")
+    Ps, hbar, delta = P_design * lam, args.hbar * lam, args.delta * lam
+    fw = franchek_weights(Ps, W_design, G_R, args.kappa, delta, hbar,
                           low_frequency_boost=args.boost, boost_corner=args.boost_corner)
     region = parse_region(args.region) if args.method == "mixed" else None
     gated = args.franchek == "gate"
@@ -260,17 +283,31 @@ def _robust(args, model, dt, slot, umin, umax, nonlinear):
     red = reduce_controller(K, args.order, max_pole=1.0 / dt)   # the gate's |p|·dt limit
     Kr = red.controller
 
-    def discretise(Kc):       # what is exported (controller in plant units) is what is checked
-        return discretize_controller(Kc, dt, _crossover(model.plant, Kc))
+    if cp is None:
+        def discretise(Kc):       # what is exported (controller in plant units) is what is checked
+            return discretize_controller(Kc, dt, _crossover(model.plant, Kc))
+    else:
+        # the gate is given the plant itself and judges the whole law; Tustin prewarped at the
+        # outer loop's crossover (on P_in), the same for the gate, the nonlinear run and the export
+        wc = _crossover(P_design, Kr * lam)
+        prewarp = wc if wc is not None and wc < np.pi / dt else None
+        spec.rate_feedback, spec.crossover = kv / lam, prewarp
+
+        def discretise(Kc):
+            return discretize_controller(Kc, dt, prewarp)
 
     ff = None
     if args.feedforward:
         # the inverse of the plant's velocity gain, the share of it a step of hbar through G_R
         # leaves within kappa (full and reduced controller), on the gate's own time grid
-        inverse = rate_feedforward(model.plant, integrator=_integrator(model.plant))
+        if cp is None:
+            inverse, S_in = rate_feedforward(model.plant, integrator=_integrator(model.plant)), None
+        else:       # P_in's inverse velocity gain less the KV the law already feeds
+            inverse, S_in = inner_feedforward(model.plant, kv), cp.sensitivity
         wc = ct.stability_margins(ct.series(ct.ss(K), ct.ss(Ps)))[4]
         t = np.linspace(0.0, 20.0 / max(wc if np.isfinite(wc) and wc > 0 else 0.1, 1e-3), 20001)
-        share = min(effort_limited_share(Ps, Kx, inverse / lam, G_R, hbar, args.kappa, t)
+        share = min(effort_limited_share(Ps, Kx, inverse / lam, G_R, hbar, args.kappa, t,
+                                         base=(kv or 0.0) / lam, input_filter=S_in)
                     for Kx in (K, Kr))
         ff = share * inverse
         spec.feedforward = ff / lam
@@ -281,10 +318,22 @@ def _robust(args, model, dt, slot, umin, umax, nonlinear):
                           max_error=args.nl_max_error if args.nl_max_error is not None else args.delta,
                           umin=umin, umax=umax, max_elevator=args.nl_max_elevator, gust=args.nl_gust,
                           noise_variance=args.nl_noise, airspeed=args.airspeed)
-        spec.nonlinear_check = altitude_check(run, model.plant, discretise, lam)
-    report = verify_design(Ps, K, spec, reduced=Kr)
+        spec.nonlinear_check = altitude_check(run, model.plant, discretise, lam, kv=kv or 0.0)
+    report = verify_design(Ps if cp is None else model.plant * lam, K, spec, reduced=Kr)
+    if cp is not None:
+        report.checks[:0] = _rate_loop_checks(cp.rate)
     Kd = discretise(Kr * lam)
-    return Kd, report, info, ff
+    return Kd, report, rate_info + info, ff, kv
+
+
+def _rate_loop_checks(rl):
+    """The inner loop's rule as gate lines (``rate_loop_gain`` chose KV to meet them)."""
+    return [Check("rate_loop_crossover", rl.crossover, rl.bandwidth, rl.crossover <= rl.bandwidth,
+                  f"rad/s: inner climb-rate loop (KV {rl.kv:.4g}) at most the attitude loop's bandwidth"),
+            Check("rate_loop_phase_margin", rl.phase_margin, PHASE_MARGIN_MIN,
+                  rl.phase_margin >= PHASE_MARGIN_MIN, "deg, inner loop", ">="),
+            Check("rate_loop_robust", rl.robust, INNER_RS_MAX, rl.robust <= INNER_RS_MAX,
+                  "||W2hat T_in||inf: half the robust-stability margin left to the outer loop")]
 
 
 # ------------------------------------------------------------------ cascade
@@ -323,10 +372,17 @@ def run(args):
     try:
         model = read_model(args.model)
         dt = args.dt or model.dt
+        if args.rate_loop and args.method not in ("hinf", "h2", "mixed"):
+            raise SynthesisError(f"--rate-loop needs --method hinf, h2 or mixed, not {args.method}")
         if args.method in ("hinf", "h2", "mixed"):
             name, slot, nonlinear = _slot(args)
+            if args.rate_loop and not nonlinear:
+                raise SynthesisError(f"--rate-loop is for the plane-altitude slot (SSC_KV), not {name}"
+                                     if name.startswith("heli") else
+                                     "--rate-loop needs a model known to be the plane's altitude loop "
+                                     "(--slot plane-altitude, or \"loop\" in the model file)")
             umin, umax = _limits(args, slot)
-            Kd, report, info, ff = _robust(args, model, dt, slot, umin, umax, nonlinear)
+            Kd, report, info, ff, kv = _robust(args, model, dt, slot, umin, umax, nonlinear)
             print(info)
             print(report.summary())
             if not nonlinear:
@@ -337,10 +393,12 @@ def run(args):
                 print(f"nonlinear check: not applicable ({why}"
                       + (NOT_APPLICABLE if name.startswith("heli") else "its units are unknown") + ")")
             report.raise_if_failed()
-            params = controller_params(Kd, umin, umax, slot.prefix, ff)
-            if slot.enable is not None:     # select the axis designed for (ENABLE is not in the CRC)
-                params = {f"{slot.prefix}_ENABLE": slot.enable, **params}
-            export_pid(args.out, params, report)
+            if slot.enable is None:
+                export_controller(args.out, Kd, report, umin, umax, slot.prefix, ff, kv)
+            else:                           # select the axis designed for (ENABLE is not in the CRC)
+                params = {f"{slot.prefix}_ENABLE": slot.enable,
+                          **controller_params(Kd, umin, umax, slot.prefix, ff)}
+                export_pid(args.out, params, report)
             print(f"slot {name}: {slot.prefix}_* ({slot.units})")
         elif args.method == "cascade":
             params, report = _cascade(args, model)

@@ -71,7 +71,7 @@ class AltitudeRun:
             raise SynthesisError(f"nonlinear check: elevator limit must be > 0 rad, got {self.max_elevator!r}")
 
 
-def altitude_check(run: AltitudeRun, plant, discretise, scale=1.0):
+def altitude_check(run: AltitudeRun, plant, discretise, scale=1.0, kv=0.0):
     """The hook for ``GateSpec.nonlinear_check``: ``f(K, Kd, [ff]) -> Check``.
 
     Parameters
@@ -86,6 +86,9 @@ def altitude_check(run: AltitudeRun, plant, discretise, scale=1.0):
     scale : float
         The design's output unit (``u = scale·K e`` with e in metres; the feed-forward
         the gate passes is in design units too).
+    kv : float
+        A cascade's inner climb-rate gain ``SSC_KV`` (rad per m/s, plant units; 0: none),
+        flown with the law.
     """
     import control as ct
 
@@ -119,7 +122,7 @@ def altitude_check(run: AltitudeRun, plant, discretise, scale=1.0):
         Kd = discretise(ct.ss(Kc) * scale)
         ff = float(ff_design) * scale
         ctrl = robust_controller(Kd, ct.tf(plant), max(abs(run.umin), abs(run.umax)),
-                                 name="gcs synth nonlinear check", airspeed=run.airspeed, ff=ff)
+                                 name="gcs synth nonlinear check", airspeed=run.airspeed, ff=ff, kv=kv)
         ctrl = dataclasses.replace(ctrl, umin=float(np.float32(run.umin)), umax=float(np.float32(run.umax)))
         try:
             res = simulate(setup, ctrl, draws)
@@ -138,7 +141,8 @@ def altitude_check(run: AltitudeRun, plant, discretise, scale=1.0):
         if not de_ok:
             why.append("elevator beyond its limit")
         detail = (("; ".join(why) + " — " if why else "") + f"{how}: max |e| (m); {de_text}; "
-                  f"RMS e {f['rms_error']:.3g} m; FF {ff:.4g} rad per m/s")
+                  f"RMS e {f['rms_error']:.3g} m; FF {ff:.4g} rad per m/s"
+                  + (f", KV {kv:.4g} rad per m/s" if kv else ""))
         return Check("nonlinear", f["max_error"], run.max_error, bool(e_ok and de_ok), detail)
 
     return check

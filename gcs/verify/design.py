@@ -188,11 +188,11 @@ def synthesise(P0, W2hat, design=DESIGN, feedforward=False, cascade=False):
     lam = design.scale
     kv, inner, W_design, P_design = 0.0, {}, W2hat, P0
     if cascade:
-        from gcs.synth.cascade import inner_plant, inner_weight, rate_loop_gain
+        from gcs.synth.cascade import cascade_plant
 
-        rl = rate_loop_gain(P0, W2hat, integrator=EPS)
-        kv = rl.kv
-        P_design, W_design = inner_plant(P0, kv), inner_weight(W2hat, P0, kv)
+        cp = cascade_plant(P0, W2hat, integrator=EPS)
+        rl, kv = cp.rate, cp.rate.kv
+        P_design, W_design = cp.plant, cp.weight
         inner = dict(inner_crossover=rl.crossover, inner_phase_margin=rl.phase_margin,
                      inner_robust=rl.robust, inner_bandwidth=rl.bandwidth)
     Ps = P_design * lam
@@ -224,12 +224,9 @@ def synthesise(P0, W2hat, design=DESIGN, feedforward=False, cascade=False):
         # then the share of it a step of hbar through G_R leaves within kappa, for the full and
         # the reduced controller, on the gate's own time grid; in design units u per (m·lam)/s
         if cascade:
-            from gcs.synth.cascade import inner_sensitivity
+            from gcs.synth.cascade import inner_feedforward
 
-            # P_in's stand-in integrator moved with the inner loop: its slowest pole
-            slow = float(-np.min(np.abs(ct.poles(P_design))))
-            inverse = rate_feedforward(P_design, integrator=-slow) - kv
-            S_in = inner_sensitivity(P0, kv)
+            inverse, S_in = inner_feedforward(P0, kv), cp.sensitivity
         else:
             inverse, S_in = rate_feedforward(P0, integrator=EPS), None
         wc_full = ct.stability_margins(ct.series(ct.ss(mres.controller), ct.ss(Ps)))[4]

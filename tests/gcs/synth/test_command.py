@@ -142,12 +142,72 @@ HELI = ["--method", "hinf", "--kappa", "3", "--delta", "0.1", "--hbar", "0.3", "
         "--boost-corner", "0.3"]
 
 
-@pytest.mark.timeout(60)
-@pytest.mark.parametrize("slot, enable", [("heli-roll", 1), ("heli-pitch", 2)])
-def test_heli_slot_export_commits_on_the_autopilot_parameter_store(tmp_path, capsys, slot, enable):
+def _commit_on_the_store(vehicle, p, prefix):
+    """The exported set staged and committed on an in-process autopilot's parameter store, as
+    ``gcs tune upload`` writes it; returns (store, the slot, the autopilot's messages)."""
     from autopilot.flight import FlightController, flight_param_groups
     from autopilot.params import ParamStore
 
+    store = ParamStore(flight_param_groups(vehicle))
+    texts = []
+    fc = FlightController(vehicle, store, on_message=lambda s, t: texts.append(t))
+    for name, value in p.items():
+        store.set(name, value, persist=False)
+    store.set(f"{prefix}_COMMIT", p[f"{prefix}_CRC"], persist=False)
+    return store, fc.pilot.ssc, texts
+
+
+@pytest.mark.timeout(60)
+def test_rate_loop_exports_the_cascade_law_that_commits_on_the_plane(tmp_path, capsys):
+    from gcs.synth.cascade import rate_loop_gain
+    from gcs.tune_command import read_controller_file
+    from gcs.verify.design import CASCADE_FILE, EPS, read_design
+
+    model, pd = _altitude_model(tmp_path)
+    out = tmp_path / "cascade.param"
+    code = command.run(_parse([str(model), "--method", "mixed", "--region", "halfplane:0.002,disc:50", *ALT,
+                               "--rate-loop", "--out", str(out)]))
+    text = capsys.readouterr().out
+    assert code == 0, text
+    rl = rate_loop_gain(pd.plant(), pd.w2hat(), integrator=EPS)
+    assert re.search(rf"rate loop SSC_KV {rl.kv:.4g} .*inner crossover {rl.crossover:.4g} rad/s.*"
+                     rf"phase margin {rl.phase_margin:.1f} deg, \|\|W2hat T_in\|\|inf {rl.robust:.3g}", text), text
+    for check in ("rate_loop_crossover", "rate_loop_phase_margin", "rate_loop_robust"):
+        assert f"PASS {check} = " in text, text
+    line = next(ln for ln in text.splitlines() if " nonlinear = " in ln)
+    assert line.startswith("PASS") and f"KV {rl.kv:.4g} rad per m/s" in line, line   # the whole law flown
+    p = read_param_file(out)
+    pc = read_design(packaged=CASCADE_FILE)      # the same chain as gcs.verify's cascade design
+    assert p["SSC_KV"] > 0 and p["SSC_KV"] == pytest.approx(pc.K_KV, rel=1e-6)
+    assert p["SSC_FF"] == pytest.approx(pc.K_FF, rel=1e-3) and p["SSC_FF"] > 0
+    assert read_controller_file(out).crc == p["SSC_CRC"]        # SSC_KV is inside the checksum
+    store, slot, texts = _commit_on_the_store("plane", p, "SSC")
+    active = slot.active
+    assert active is not None and active.order == p["SSC_ORDER"], texts
+    assert active.kv == pytest.approx(p["SSC_KV"]) and active.ff == pytest.approx(p["SSC_FF"])
+    assert store.get("SSC_ACTIVE") == float(np.float32(p["SSC_CRC"]))
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("make, argv, words", [
+    (_heli_roll_model, ["--slot", "heli-roll", *HELI],
+     "--rate-loop is for the plane-altitude slot (SSC_KV), not heli-roll"),
+    (_heli_roll_model, ["--method", "pid", "--crossover", "1"],
+     "--rate-loop needs --method hinf, h2 or mixed, not pid"),
+    (_model, ["--method", "hinf", "--delta", "0.03", "--hbar", "0.01"],     # unlabelled: units unknown
+     "--rate-loop needs a model known to be the plane's altitude loop"),
+])
+def test_rate_loop_outside_the_plane_altitude_robust_designs_is_refused(tmp_path, capsys, make, argv, words):
+    out = tmp_path / "k.param"
+    code = command.run(_parse([str(make(tmp_path)), *argv, "--rate-loop", "--out", str(out)]))
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists()
+    assert err.startswith("gcs synth: ") and "\n" not in err and words in err, err
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("slot, enable", [("heli-roll", 1), ("heli-pitch", 2)])
+def test_heli_slot_export_commits_on_the_autopilot_parameter_store(tmp_path, capsys, slot, enable):
     out = tmp_path / "ssh.param"
     code = command.run(_parse([str(_heli_roll_model(tmp_path, loop=None)), *HELI, "--slot", slot,
                                "--out", str(out)]))
@@ -156,13 +216,7 @@ def test_heli_slot_export_commits_on_the_autopilot_parameter_store(tmp_path, cap
     assert "nonlinear check: not applicable (heli attitude" in text
     p = read_param_file(out)
     assert p["SSH_ENABLE"] == enable and not any(n.startswith("SSC_") for n in p) and "SSH_FF" not in p
-    store = ParamStore(flight_param_groups("heli"))
-    texts = []
-    fc = FlightController("heli", store, on_message=lambda s, t: texts.append(t))
-    for name, value in p.items():                   # what gcs tune upload writes, then the commit
-        store.set(name, value, persist=False)
-    store.set("SSH_COMMIT", p["SSH_CRC"], persist=False)
-    slot_ = fc.pilot.ssc
+    store, slot_, texts = _commit_on_the_store("heli", p, "SSH")
     assert slot_.active is not None and slot_.active.order == p["SSH_ORDER"], texts
     assert store.get("SSH_ACTIVE") == float(np.float32(p["SSH_CRC"]))
     axis = slot.split("-")[1]
