@@ -150,9 +150,14 @@ def test_fly_a_mission_from_the_app(app_session, autopilot, tmp_path):
             assert abs(app.selected_view().altitude_relative) < 0.5
             await pilot.press("f1")
             await wait_for(pilot, lambda: app.current_mode == "fly", 5, "fly section")
-            await pilot.pause(0.6)
-            rows = app.screen.query_one(MapView).text_rows()
-            assert any("H" in r for r in rows) and any("·" in r for r in rows)
+            # the map repaints every 0.5 s: home and the flown track on it
+            map_view = app.screen.query_one(MapView)
+
+            def home_and_track():
+                rows = map_view.text_rows()
+                return any("H" in r for r in rows) and any("·" in r for r in rows)
+
+            assert await wait_for(pilot, home_and_track, 5, "home and track on the map")
             text = screen_text(app)
             assert "disarmed" in text and "sys 1 live" in text
             (tmp_path / "after_flight.svg").write_text(app.export_screenshot())
