@@ -25,7 +25,7 @@ import sys
 from gcs.api import connect_async
 from gcs.errors import (ConnectionStringError, FileFormatError, GcsError, LinkError,
                         LinkLostError, OperationTimeout, RouteError, UnknownModeError,
-                        VehicleNotFoundError)
+                        VehicleNotFoundError, os_error_text)
 from gcs.files import read_mission_file
 from gcs.files.param_file import STYLES, read_param_file, style_for_path, write_param_file
 from gcs.files.plan import Plan, write_plan
@@ -210,8 +210,7 @@ def main(argv=None):
     except GcsError as exc:
         return _fail(ExitCode.FAILED, str(exc))
     except OSError as exc:
-        name = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        return _fail(ExitCode.BAD_INPUT, f"cannot access{name}: {exc.strerror or exc}")
+        return _fail(ExitCode.BAD_INPUT, os_error_text(exc))
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
     except Exception as exc:  # a bug: still one line, with the type to report it by

@@ -6,6 +6,7 @@ their service modules and derive from these.
 """
 
 __all__ = [
+    "os_error_text",
     "GcsError",
     "ConnectionStringError",
     "LinkError",
@@ -127,3 +128,9 @@ class RouteError(GcsError, ValueError):
         self.reason = reason
         self.field = field
         super().__init__(reason if field is None else f"{field}: {reason}")
+
+
+def os_error_text(exc: OSError) -> str:
+    """One line for a file that cannot be read or written: ``cannot access PATH: reason``."""
+    name = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+    return f"cannot access{name}: {exc.strerror or exc}"

@@ -53,6 +53,8 @@ from pathlib import Path
 import numpy as np
 import control as ct
 
+from gcs.errors import os_error_text
+
 from .discretize import discretize_controller, discretize_plant
 from .errors import GateFailure, SynthesisError
 from .export import controller_params, export_controller, export_pid, format_params
@@ -438,8 +440,7 @@ def run(args):
         print(f"gcs synth: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"gcs synth: cannot access {getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}",
-              file=sys.stderr)
+        print(f"gcs synth: {os_error_text(exc)}", file=sys.stderr)
         return 2
     print(f"wrote {args.out}")
     return 0

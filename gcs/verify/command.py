@@ -17,7 +17,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from gcs.errors import GcsError
+from gcs.errors import GcsError, os_error_text
 
 __all__ = ["add_parser", "run", "paper", "montecarlo", "controllers_for", "PAPER_SCENARIO"]
 
@@ -153,8 +153,7 @@ def run(args) -> int:
         print(f"gcs bench: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"gcs bench: cannot access {getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}",
-              file=sys.stderr)
+        print(f"gcs bench: {os_error_text(exc)}", file=sys.stderr)
         return 2
     return 0
 
